@@ -1,0 +1,321 @@
+//! Second-order forward-mode automatic differentiation.
+//!
+//! [`Jet<N>`] carries a value with its gradient and Hessian in `N` independent variables. The
+//! models (atmosphere, aerodynamics, engine) return their outputs as jets in their own few inputs
+//! (altitude; Mach and alpha; ...), and the optimal-control code composes them with [`Jet::chain`]
+//! into jets in the state and control, so the costate equations (`-dH/dx`) and their Jacobians
+//! come out without a hand derivation. That is the change the dissertation's Sec. 6.6 asks for
+//! when another vehicle or engine is plugged in: none.
+
+use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// A value with its gradient and (symmetric) Hessian in `N` variables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jet<const N: usize> {
+    /// The value.
+    pub v: f64,
+    /// First partial derivatives.
+    pub g: [f64; N],
+    /// Second partial derivatives (symmetric).
+    pub h: [[f64; N]; N],
+}
+
+impl<const N: usize> Default for Jet<N> {
+    fn default() -> Self {
+        Self::constant(0.0)
+    }
+}
+
+impl<const N: usize> Jet<N> {
+    /// A constant (zero derivatives).
+    pub const fn constant(v: f64) -> Self {
+        Self {
+            v,
+            g: [0.0; N],
+            h: [[0.0; N]; N],
+        }
+    }
+
+    /// The independent variable number `i` with value `v`.
+    pub fn variable(v: f64, i: usize) -> Self {
+        let mut j = Self::constant(v);
+        if i < N {
+            j.g[i] = 1.0;
+        }
+        j
+    }
+
+    /// Applies a scalar function with value `f0`, first derivative `f1` and second derivative
+    /// `f2` at `self.v` (second-order chain rule).
+    #[inline]
+    pub fn map(&self, f0: f64, f1: f64, f2: f64) -> Self {
+        let mut out = Self::constant(f0);
+        for i in 0..N {
+            out.g[i] = f1 * self.g[i];
+            for k in 0..N {
+                out.h[i][k] = f1 * self.h[i][k] + f2 * self.g[i] * self.g[k];
+            }
+        }
+        out
+    }
+
+    /// Composes an outer jet in `K` inputs with the `K` inner jets that give those inputs:
+    /// the second-order chain rule for `f(u_1(x), ..., u_K(x))`.
+    pub fn chain<const K: usize>(outer: &Jet<K>, inner: &[Jet<N>; K]) -> Self {
+        let mut out = Self::constant(outer.v);
+        for a in 0..K {
+            let fa = outer.g[a];
+            if fa != 0.0 {
+                for i in 0..N {
+                    out.g[i] += fa * inner[a].g[i];
+                    for k in 0..N {
+                        out.h[i][k] += fa * inner[a].h[i][k];
+                    }
+                }
+            }
+            for b in 0..K {
+                let fab = outer.h[a][b];
+                if fab != 0.0 {
+                    for i in 0..N {
+                        let ti = fab * inner[a].g[i];
+                        for k in 0..N {
+                            out.h[i][k] += ti * inner[b].g[k];
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Square root.
+    pub fn sqrt(&self) -> Self {
+        let s = libm::sqrt(self.v);
+        self.map(s, 0.5 / s, -0.25 / (s * self.v))
+    }
+
+    /// Exponential.
+    pub fn exp(&self) -> Self {
+        let e = libm::exp(self.v);
+        self.map(e, e, e)
+    }
+
+    /// Natural logarithm.
+    pub fn ln(&self) -> Self {
+        self.map(libm::log(self.v), 1.0 / self.v, -1.0 / (self.v * self.v))
+    }
+
+    /// Sine.
+    pub fn sin(&self) -> Self {
+        let (s, c) = (libm::sin(self.v), libm::cos(self.v));
+        self.map(s, c, -s)
+    }
+
+    /// Cosine.
+    pub fn cos(&self) -> Self {
+        let (s, c) = (libm::sin(self.v), libm::cos(self.v));
+        self.map(c, -s, -c)
+    }
+
+    /// Power with a constant exponent.
+    pub fn powf(&self, p: f64) -> Self {
+        let x = self.v;
+        let f0 = libm::pow(x, p);
+        self.map(f0, p * f0 / x, p * (p - 1.0) * f0 / (x * x))
+    }
+
+    /// Reciprocal.
+    pub fn recip(&self) -> Self {
+        let r = 1.0 / self.v;
+        self.map(r, -r * r, 2.0 * r * r * r)
+    }
+
+    /// True if the value and every derivative are finite.
+    pub fn is_finite(&self) -> bool {
+        self.v.is_finite()
+            && self.g.iter().all(|x| x.is_finite())
+            && self.h.iter().all(|r| r.iter().all(|x| x.is_finite()))
+    }
+}
+
+impl<const N: usize> Add for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn add(mut self, o: Self) -> Self {
+        self += o;
+        self
+    }
+}
+
+impl<const N: usize> AddAssign for Jet<N> {
+    #[inline]
+    fn add_assign(&mut self, o: Self) {
+        self.v += o.v;
+        for i in 0..N {
+            self.g[i] += o.g[i];
+            for k in 0..N {
+                self.h[i][k] += o.h[i][k];
+            }
+        }
+    }
+}
+
+impl<const N: usize> Sub for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(mut self, o: Self) -> Self {
+        self -= o;
+        self
+    }
+}
+
+impl<const N: usize> SubAssign for Jet<N> {
+    #[inline]
+    fn sub_assign(&mut self, o: Self) {
+        self.v -= o.v;
+        for i in 0..N {
+            self.g[i] -= o.g[i];
+            for k in 0..N {
+                self.h[i][k] -= o.h[i][k];
+            }
+        }
+    }
+}
+
+impl<const N: usize> Neg for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        self * -1.0
+    }
+}
+
+impl<const N: usize> Mul for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, o: Self) -> Self {
+        let mut out = Self::constant(self.v * o.v);
+        for i in 0..N {
+            out.g[i] = self.g[i] * o.v + self.v * o.g[i];
+            for k in 0..N {
+                out.h[i][k] = self.h[i][k] * o.v
+                    + self.v * o.h[i][k]
+                    + self.g[i] * o.g[k]
+                    + o.g[i] * self.g[k];
+            }
+        }
+        out
+    }
+}
+
+impl<const N: usize> Div for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, o: Self) -> Self {
+        self * o.recip()
+    }
+}
+
+impl<const N: usize> Add<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn add(mut self, c: f64) -> Self {
+        self.v += c;
+        self
+    }
+}
+
+impl<const N: usize> Sub<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(mut self, c: f64) -> Self {
+        self.v -= c;
+        self
+    }
+}
+
+impl<const N: usize> Mul<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(mut self, c: f64) -> Self {
+        self *= c;
+        self
+    }
+}
+
+impl<const N: usize> MulAssign<f64> for Jet<N> {
+    #[inline]
+    fn mul_assign(&mut self, c: f64) {
+        self.v *= c;
+        for i in 0..N {
+            self.g[i] *= c;
+            for k in 0..N {
+                self.h[i][k] *= c;
+            }
+        }
+    }
+}
+
+impl<const N: usize> Div<f64> for Jet<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, c: f64) -> Self {
+        self * (1.0 / c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// f(x, y) = exp(x) * sin(y) / sqrt(x^2 + y^2) + ln(x) y^1.5, checked against central
+    /// differences of the plain f64 function.
+    #[test]
+    fn jet_matches_central_differences() {
+        fn f64_f(x: f64, y: f64) -> f64 {
+            libm::exp(x) * libm::sin(y) / libm::sqrt(x * x + y * y)
+                + libm::log(x) * libm::pow(y, 1.5)
+                + libm::cos(x * y)
+        }
+        let (x0, y0) = (0.7, 1.3);
+        let x = Jet::<2>::variable(x0, 0);
+        let y = Jet::<2>::variable(y0, 1);
+        let j = x.exp() * y.sin() / (x * x + y * y).sqrt() + x.ln() * y.powf(1.5) + (x * y).cos();
+        assert!((j.v - f64_f(x0, y0)).abs() < 1e-14);
+        let e = 1e-4;
+        let gx = (f64_f(x0 + e, y0) - f64_f(x0 - e, y0)) / (2.0 * e);
+        let gy = (f64_f(x0, y0 + e) - f64_f(x0, y0 - e)) / (2.0 * e);
+        let hxx = (f64_f(x0 + e, y0) - 2.0 * f64_f(x0, y0) + f64_f(x0 - e, y0)) / (e * e);
+        let hxy = (f64_f(x0 + e, y0 + e) - f64_f(x0 + e, y0 - e) - f64_f(x0 - e, y0 + e)
+            + f64_f(x0 - e, y0 - e))
+            / (4.0 * e * e);
+        assert!((j.g[0] - gx).abs() < 1e-7, "{} {}", j.g[0], gx);
+        assert!((j.g[1] - gy).abs() < 1e-7);
+        assert!((j.h[0][0] - hxx).abs() < 1e-5, "{} {}", j.h[0][0], hxx);
+        assert!((j.h[0][1] - hxy).abs() < 1e-5);
+        assert_eq!(j.h[0][1], j.h[1][0]);
+    }
+
+    #[test]
+    fn chain_equals_direct_evaluation() {
+        // g(u, w) = u^2 w + sin(w) with u = x y, w = x + y^2: chain vs direct jets.
+        let x = Jet::<2>::variable(0.4, 0);
+        let y = Jet::<2>::variable(-1.1, 1);
+        let u = x * y;
+        let w = x + y * y;
+        let direct = u * u * w + w.sin();
+        let (u0, w0) = (u.v, w.v);
+        let outer = Jet::<2> {
+            v: u0 * u0 * w0 + libm::sin(w0),
+            g: [2.0 * u0 * w0, u0 * u0 + libm::cos(w0)],
+            h: [[2.0 * w0, 2.0 * u0], [2.0 * u0, -libm::sin(w0)]],
+        };
+        let chained = Jet::chain(&outer, &[u, w]);
+        for i in 0..2 {
+            assert!((chained.g[i] - direct.g[i]).abs() < 1e-13);
+            for k in 0..2 {
+                assert!((chained.h[i][k] - direct.h[i][k]).abs() < 1e-13);
+            }
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Atmosphere models (placeholder, being written).

@@ -1,0 +1,1 @@
+//! Vehicle models (placeholder, being written).

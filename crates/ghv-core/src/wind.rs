@@ -1,0 +1,1 @@
+//! Wind models (placeholder, being written).

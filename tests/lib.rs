@@ -1,0 +1,1 @@
+//! Integration tests of ghv, one binary (modules below).
