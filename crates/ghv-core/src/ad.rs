@@ -319,3 +319,136 @@ mod tests {
         }
     }
 }
+
+/// The arithmetic the models' callers need, implemented by `f64` (plain values) and by
+/// [`Jet<N>`] (values with derivatives). The equations of motion are written once, generic over
+/// it, and serve the propagator, the inner control search and the Newton Jacobians alike.
+pub trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// A constant.
+    fn cst(v: f64) -> Self;
+    /// The value without derivatives.
+    fn value(&self) -> f64;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// Sine.
+    fn sin(self) -> Self;
+    /// Cosine.
+    fn cos(self) -> Self;
+    /// Composes a model output given as a jet in its `K` inputs with those inputs.
+    fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self;
+}
+
+impl Scalar for f64 {
+    #[inline]
+    fn cst(v: f64) -> Self {
+        v
+    }
+    #[inline]
+    fn value(&self) -> f64 {
+        *self
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        libm::sqrt(self)
+    }
+    #[inline]
+    fn sin(self) -> Self {
+        libm::sin(self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        libm::cos(self)
+    }
+    #[inline]
+    fn lift<const K: usize>(outer: &Jet<K>, _inner: &[Self; K]) -> Self {
+        outer.v
+    }
+}
+
+impl<const N: usize> Scalar for Jet<N> {
+    #[inline]
+    fn cst(v: f64) -> Self {
+        Jet::constant(v)
+    }
+    #[inline]
+    fn value(&self) -> f64 {
+        self.v
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        Jet::sqrt(&self)
+    }
+    #[inline]
+    fn sin(self) -> Self {
+        Jet::sin(&self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        Jet::cos(&self)
+    }
+    #[inline]
+    fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self {
+        Jet::chain(outer, inner)
+    }
+}
+
+/// 3-vector helpers over any [`Scalar`].
+pub mod v3 {
+    use super::Scalar;
+
+    /// Dot product.
+    #[inline]
+    pub fn dot<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> S {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    }
+    /// Cross product.
+    #[inline]
+    pub fn cross<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> [S; 3] {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    }
+    /// Euclidean norm.
+    #[inline]
+    pub fn norm<S: Scalar>(a: &[S; 3]) -> S {
+        dot(a, a).sqrt()
+    }
+    /// `a * s`.
+    #[inline]
+    pub fn scale<S: Scalar>(a: &[S; 3], s: S) -> [S; 3] {
+        [a[0] * s, a[1] * s, a[2] * s]
+    }
+    /// `a + b`.
+    #[inline]
+    pub fn add<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> [S; 3] {
+        [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+    }
+    /// `a - b`.
+    #[inline]
+    pub fn sub<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> [S; 3] {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+    }
+    /// Lifts a plain vector to constants.
+    #[inline]
+    pub fn cst<S: Scalar>(a: &[f64; 3]) -> [S; 3] {
+        [S::cst(a[0]), S::cst(a[1]), S::cst(a[2])]
+    }
+    /// Values of a vector.
+    #[inline]
+    pub fn value<S: Scalar>(a: &[S; 3]) -> [f64; 3] {
+        [a[0].value(), a[1].value(), a[2].value()]
+    }
+}

@@ -14,6 +14,7 @@ pub mod ad;
 pub mod atmosphere;
 pub mod bvp;
 pub mod error;
+pub mod frames;
 pub mod units;
 pub mod vehicle;
 pub mod wind;
