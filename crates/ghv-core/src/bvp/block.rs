@@ -1,0 +1,387 @@
+//! Gaussian elimination with partial pivoting for the staircase (almost-block-diagonal) Jacobian
+//! of Fig. 6.1.
+//!
+//! Rows are ordered: `n_left` left conditions, `E_1 .. E_M` (`N` rows each), `N - n_left` right
+//! conditions; unknowns are `dy_0 .. dy_M`. Eliminating the `N` columns of node `k` only involves
+//! the `n_left` rows left over from node `k - 1` and the `N` rows of `E_{k+1}` (the "window"),
+//! and it fills only the columns of node `k + 1`. So ordinary row-pivoted elimination run window
+//! by window is exactly partial pivoting on the full matrix (de Boor's SOLVEBLOK), with no fill
+//! outside the window: `O(M N^3)` work, `4 M N^2` numbers of storage. The text's `solvde`
+//! (Numerical Recipes) pivots only inside fixed blocks; this does the same job with the usual
+//! partial-pivoting stability.
+
+use nalgebra::{SMatrix, SVector};
+
+/// Relative pivot threshold: a pivot below this times the largest entry of its column in the
+/// window (before elimination) marks the Jacobian as singular.
+pub(crate) const PIVOT_TOL: f64 = 1e-13;
+
+/// Why a factorization failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FactorError {
+    /// A pivot vanished.
+    Singular,
+    /// A NaN or infinity in the matrix.
+    NonFinite,
+}
+
+/// The window of node `k` (`0 <= k < M`) and the per-node vectors.
+///
+/// Window rows `0..n_left` are the "top" rows (`tl | tr`): the left conditions for `k = 0`, the
+/// rows left over from window `k - 1` otherwise. Window rows `n_left..n_left + N` are the rows of
+/// `E_{k+1}` (`bl | br`, i.e. `dE/dy_k | dE/dy_{k+1}` after assembly). Left columns belong to node
+/// `k`, right columns to node `k + 1`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Stage<const N: usize> {
+    pub tl: SMatrix<f64, N, N>,
+    pub tr: SMatrix<f64, N, N>,
+    pub bl: SMatrix<f64, N, N>,
+    pub br: SMatrix<f64, N, N>,
+    /// Row swapped with window row `j` at elimination step `j`.
+    pub piv: [usize; N],
+    /// Residual `E_{k+1}` of interval `k`, Eq. (6.12).
+    pub e: SVector<f64, N>,
+    /// Right-hand side of the `N` pivot rows after forward elimination.
+    pub c: SVector<f64, N>,
+    /// Node `k` of the last accepted iterate (line-search backup).
+    pub y_old: SVector<f64, N>,
+    /// Newton step at node `k`.
+    pub dy: SVector<f64, N>,
+}
+
+/// The last window (node `M`): `n_left` rows left over from window `M - 1`, then the right conditions.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Last<const N: usize> {
+    pub m: SMatrix<f64, N, N>,
+    pub piv: [usize; N],
+    /// Left residuals (rows `0..n_left`), Eq. (6.13).
+    pub el: SVector<f64, N>,
+    /// Right residuals (rows `0..N - n_left`), Eq. (6.14).
+    pub er: SVector<f64, N>,
+    pub y_old: SVector<f64, N>,
+    pub dy: SVector<f64, N>,
+}
+
+const fn zm<const N: usize>() -> SMatrix<f64, N, N> {
+    SMatrix::from_array_storage(nalgebra::ArrayStorage([[0.0; N]; N]))
+}
+
+const fn zv<const N: usize>() -> SVector<f64, N> {
+    SVector::from_array_storage(nalgebra::ArrayStorage([[0.0; N]; 1]))
+}
+
+impl<const N: usize> Stage<N> {
+    pub(crate) const ZERO: Self = Self {
+        tl: zm(),
+        tr: zm(),
+        bl: zm(),
+        br: zm(),
+        piv: [0; N],
+        e: zv(),
+        c: zv(),
+        y_old: zv(),
+        dy: zv(),
+    };
+
+    #[inline]
+    fn get(&self, nl: usize, r: usize, c: usize) -> f64 {
+        match (r < nl, c < N) {
+            (true, true) => self.tl[(r, c)],
+            (true, false) => self.tr[(r, c - N)],
+            (false, true) => self.bl[(r - nl, c)],
+            (false, false) => self.br[(r - nl, c - N)],
+        }
+    }
+
+    #[inline]
+    fn set(&mut self, nl: usize, r: usize, c: usize, v: f64) {
+        match (r < nl, c < N) {
+            (true, true) => self.tl[(r, c)] = v,
+            (true, false) => self.tr[(r, c - N)] = v,
+            (false, true) => self.bl[(r - nl, c)] = v,
+            (false, false) => self.br[(r - nl, c - N)] = v,
+        }
+    }
+
+    /// Row `r` of the window as (left matrix, right matrix, local row).
+    #[inline]
+    fn row(
+        &mut self,
+        nl: usize,
+        r: usize,
+    ) -> (&mut SMatrix<f64, N, N>, &mut SMatrix<f64, N, N>, usize) {
+        if r < nl {
+            (&mut self.tl, &mut self.tr, r)
+        } else {
+            (&mut self.bl, &mut self.br, r - nl)
+        }
+    }
+}
+
+impl<const N: usize> Last<N> {
+    pub(crate) const ZERO: Self = Self {
+        m: zm(),
+        piv: [0; N],
+        el: zv(),
+        er: zv(),
+        y_old: zv(),
+        dy: zv(),
+    };
+}
+
+/// A window-length vector: rows `0..nl` in `t`, rows `nl..nl + N` in `b`.
+struct Rows<const N: usize> {
+    t: SVector<f64, N>,
+    b: SVector<f64, N>,
+    nl: usize,
+}
+
+impl<const N: usize> Rows<N> {
+    #[inline]
+    fn get(&self, r: usize) -> f64 {
+        if r < self.nl {
+            self.t[r]
+        } else {
+            self.b[r - self.nl]
+        }
+    }
+    #[inline]
+    fn set(&mut self, r: usize, v: f64) {
+        if r < self.nl {
+            self.t[r] = v;
+        } else {
+            self.b[r - self.nl] = v;
+        }
+    }
+}
+
+/// Largest absolute entry of column `j` over rows `0..rows` of a window accessor.
+fn col_max(rows: usize, j: usize, get: impl Fn(usize, usize) -> f64) -> f64 {
+    let mut m = 0.0_f64;
+    for r in 0..rows {
+        m = libm::fmax(m, libm::fabs(get(r, j)));
+    }
+    m
+}
+
+/// Checks a pivot against its column scale.
+fn check_pivot(p: f64, scale: f64) -> Result<(), FactorError> {
+    if !p.is_finite() || !scale.is_finite() {
+        Err(FactorError::NonFinite)
+    } else if scale == 0.0 || libm::fabs(p) <= PIVOT_TOL * scale {
+        Err(FactorError::Singular)
+    } else {
+        Ok(())
+    }
+}
+
+/// Factors the assembled staircase in place. `stages.len()` is `M >= 1`.
+///
+/// Expects `stages[0].tl` rows `0..nl` = left-condition Jacobian, `stages[k].bl | br` =
+/// `dE_{k+1}/dy_k | dE_{k+1}/dy_{k+1}`, `last.m` rows `nl..N` = right-condition Jacobian.
+pub(crate) fn factor<const N: usize>(
+    stages: &mut [Stage<N>],
+    last: &mut Last<N>,
+    nl: usize,
+) -> Result<(), FactorError> {
+    let m = stages.len();
+    let rows = nl + N;
+    stages[0].tr = zm();
+    for k in 0..m {
+        let st = &mut stages[k];
+        let mut scale = [0.0_f64; N];
+        for (j, s) in scale.iter_mut().enumerate() {
+            *s = col_max(rows, j, |r, c| st.get(nl, r, c));
+        }
+        let mut pl = [0.0_f64; N];
+        let mut pr = [0.0_f64; N];
+        for j in 0..N {
+            // Partial pivoting over the window rows not yet used.
+            let mut p = j;
+            let mut best = libm::fabs(st.get(nl, j, j));
+            for r in j + 1..rows {
+                let v = libm::fabs(st.get(nl, r, j));
+                if v > best {
+                    best = v;
+                    p = r;
+                }
+            }
+            st.piv[j] = p;
+            if p != j {
+                for c in 0..2 * N {
+                    let a = st.get(nl, j, c);
+                    let b = st.get(nl, p, c);
+                    st.set(nl, j, c, b);
+                    st.set(nl, p, c, a);
+                }
+            }
+            let pivot = st.get(nl, j, j);
+            check_pivot(pivot, scale[j])?;
+            for c in 0..N {
+                pl[c] = st.get(nl, j, c);
+                pr[c] = st.get(nl, j, N + c);
+            }
+            let inv = 1.0 / pivot;
+            for i in j + 1..rows {
+                let (ml, mr, ri) = st.row(nl, i);
+                let l = ml[(ri, j)] * inv;
+                ml[(ri, j)] = l;
+                if l != 0.0 {
+                    for c in j + 1..N {
+                        ml[(ri, c)] -= l * pl[c];
+                    }
+                    for c in 0..N {
+                        mr[(ri, c)] -= l * pr[c];
+                    }
+                }
+            }
+        }
+        // Window rows N..nl+N (= bottom rows N-nl..N) now have zeros in node k's columns; their
+        // node-(k+1) columns are the top rows of the next window.
+        let left_over = stages[k].br;
+        let dst: &mut SMatrix<f64, N, N> = if k + 1 < m {
+            stages[k + 1].tr = zm();
+            &mut stages[k + 1].tl
+        } else {
+            &mut last.m
+        };
+        for r in 0..nl {
+            for c in 0..N {
+                dst[(r, c)] = left_over[(N - nl + r, c)];
+            }
+        }
+    }
+    // The last window: a plain N x N partially pivoted LU.
+    let a = &mut last.m;
+    let mut scale = [0.0_f64; N];
+    for (j, s) in scale.iter_mut().enumerate() {
+        *s = col_max(N, j, |r, c| a[(r, c)]);
+    }
+    for j in 0..N {
+        let mut p = j;
+        let mut best = libm::fabs(a[(j, j)]);
+        for r in j + 1..N {
+            let v = libm::fabs(a[(r, j)]);
+            if v > best {
+                best = v;
+                p = r;
+            }
+        }
+        last.piv[j] = p;
+        if p != j {
+            a.swap_rows(j, p);
+        }
+        let pivot = a[(j, j)];
+        check_pivot(pivot, scale[j])?;
+        let inv = 1.0 / pivot;
+        for i in j + 1..N {
+            let l = a[(i, j)] * inv;
+            a[(i, j)] = l;
+            if l != 0.0 {
+                for c in j + 1..N {
+                    a[(i, c)] -= l * a[(j, c)];
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solves the factored system for the Newton step `dy` with right-hand side `-E` (residuals in
+/// `last.el`, `stages[k].e`, `last.er`). Returns `false` if the step is not finite.
+pub(crate) fn solve<const N: usize>(
+    stages: &mut [Stage<N>],
+    last: &mut Last<N>,
+    nl: usize,
+) -> bool {
+    let m = stages.len();
+    let rows = nl + N;
+    let mut w = Rows::<N> {
+        t: -last.el,
+        b: zv(),
+        nl,
+    };
+    for st in stages.iter_mut() {
+        w.b = -st.e;
+        for j in 0..N {
+            let p = st.piv[j];
+            if p != j {
+                let a = w.get(j);
+                let b = w.get(p);
+                w.set(j, b);
+                w.set(p, a);
+            }
+        }
+        for j in 0..N {
+            let wj = w.get(j);
+            if wj != 0.0 {
+                for i in j + 1..rows {
+                    let v = w.get(i) - st.get(nl, i, j) * wj;
+                    w.set(i, v);
+                }
+            }
+        }
+        for j in 0..N {
+            st.c[j] = w.get(j);
+        }
+        let mut t = zv::<N>();
+        for r in 0..nl {
+            t[r] = w.get(N + r);
+        }
+        w.t = t;
+    }
+    // Last window: rows [left-over (nl); right conditions (N - nl)].
+    let mut x = zv::<N>();
+    for r in 0..nl {
+        x[r] = w.t[r];
+    }
+    for r in nl..N {
+        x[r] = -last.er[r - nl];
+    }
+    let a = &last.m;
+    for j in 0..N {
+        let p = last.piv[j];
+        if p != j {
+            x.swap_rows(j, p);
+        }
+    }
+    for j in 0..N {
+        let xj = x[j];
+        for i in j + 1..N {
+            x[i] -= a[(i, j)] * xj;
+        }
+    }
+    for j in (0..N).rev() {
+        let mut s = x[j];
+        for c in j + 1..N {
+            s -= a[(j, c)] * x[c];
+        }
+        x[j] = s / a[(j, j)];
+    }
+    last.dy = x;
+    let mut finite = x.iter().all(|v| v.is_finite());
+    // Back substitution through the windows: U_k dy_k = c_k - R_k dy_{k+1}.
+    let mut next = x;
+    for k in (0..m).rev() {
+        let st = &mut stages[k];
+        let mut rhs = st.c;
+        for r in 0..N {
+            let mut s = 0.0;
+            for c in 0..N {
+                s += st.get(nl, r, N + c) * next[c];
+            }
+            rhs[r] -= s;
+        }
+        for j in (0..N).rev() {
+            let mut s = rhs[j];
+            for c in j + 1..N {
+                s -= st.get(nl, j, c) * rhs[c];
+            }
+            rhs[j] = s / st.get(nl, j, j);
+        }
+        finite &= rhs.iter().all(|v| v.is_finite());
+        st.dy = rhs;
+        next = rhs;
+    }
+    finite
+}

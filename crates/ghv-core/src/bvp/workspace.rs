@@ -1,0 +1,607 @@
+//! The caller-owned workspace and the modified Newton iteration, Eqs. (6.24)-(6.25).
+
+use nalgebra::{SMatrix, SVector};
+
+use super::block::{self, FactorError, Last, Stage};
+use super::{BvpProblem, BvpReport, BvpSettings, BvpStatus};
+use crate::Error;
+
+const PHASE_EMPTY: u8 = 0;
+const PHASE_RESIDUAL: u8 = 1;
+const PHASE_ASSEMBLED: u8 = 2;
+const PHASE_FACTORED: u8 = 3;
+const PHASE_STEPPED: u8 = 4;
+
+/// Storage of the finite-difference system for up to `MAX_M` intervals of an `N`-component problem.
+///
+/// The node values themselves stay in the caller's array (`M + 1` vectors); the workspace holds
+/// the residuals, the Jacobian blocks and their factorization, the Newton step and the
+/// line-search backup.
+///
+/// # Memory
+/// Per interval: four `N x N` blocks, five `N`-vectors and `N` pivot indices, i.e.
+/// `8 (4 N^2 + 5 N)` bytes, so `size_of::<Self>() = 8 MAX_M (4 N^2 + 5 N) + 8 (N^2 + 5 N) + 40`
+/// bytes ([`BvpWorkspace::MEMORY_BYTES`]); e.g. 3.1 MB for `N = 15`, `MAX_M = 400`. Large
+/// workspaces do not fit on a thread stack: build them with [`BvpWorkspace::new_boxed`] (std) or
+/// in a `static`.
+#[derive(Debug, Clone)]
+pub struct BvpWorkspace<const N: usize, const MAX_M: usize> {
+    stages: [Stage<N>; MAX_M],
+    last: Last<N>,
+    m: usize,
+    nl: usize,
+    t0: f64,
+    h: f64,
+    phase: u8,
+}
+
+impl<const N: usize, const MAX_M: usize> Default for BvpWorkspace<N, MAX_M> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Why a residual sweep failed.
+enum EvalFail {
+    Problem(Error),
+    NonFinite,
+}
+
+impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
+    /// Size of the workspace in bytes.
+    pub const MEMORY_BYTES: usize = core::mem::size_of::<Self>();
+
+    /// A zeroed workspace (by value: fine for small sizes or a `static`).
+    pub const fn new() -> Self {
+        Self {
+            stages: [Stage::ZERO; MAX_M],
+            last: Last::ZERO,
+            m: 0,
+            nl: 0,
+            t0: 0.0,
+            h: 0.0,
+            phase: PHASE_EMPTY,
+        }
+    }
+
+    /// A zeroed workspace built directly on the heap (no large stack temporary).
+    #[cfg(feature = "std")]
+    pub fn new_boxed() -> std::boxed::Box<Self> {
+        let layout = std::alloc::Layout::new::<Self>();
+        if layout.size() == 0 {
+            return std::boxed::Box::new(Self::new());
+        }
+        // SAFETY: every field is an f64, a usize, a u8 or an array/nalgebra static matrix of
+        // them, so the all-zero bit pattern is a valid value (equal to `Self::new()`). The
+        // pointer comes from the global allocator with `Self`'s layout and is non-null, as
+        // `Box::from_raw` requires.
+        unsafe {
+            let p = std::alloc::alloc_zeroed(layout) as *mut Self;
+            if p.is_null() {
+                std::alloc::handle_alloc_error(layout);
+            }
+            std::boxed::Box::from_raw(p)
+        }
+    }
+
+    /// Copies the used part of another workspace (e.g. to keep an assembled system).
+    pub fn copy_from(&mut self, other: &Self) {
+        let m = other.m.min(MAX_M);
+        self.stages[..m].copy_from_slice(&other.stages[..m]);
+        self.last = other.last;
+        self.m = other.m;
+        self.nl = other.nl;
+        self.t0 = other.t0;
+        self.h = other.h;
+        self.phase = other.phase;
+    }
+
+    /// Number of intervals `M` of the last call (0 before any).
+    pub fn intervals(&self) -> usize {
+        self.m
+    }
+
+    /// Order of the assembled system, `N (M + 1)`.
+    pub fn system_size(&self) -> usize {
+        N * (self.m + 1)
+    }
+
+    /// Time of node `k` of the last call, Eq. (6.10).
+    pub fn node_time(&self, k: usize) -> f64 {
+        self.t0 + k as f64 * self.h
+    }
+
+    /// Time of the midpoint of interval `k` (between nodes `k` and `k + 1`) of the last call.
+    pub fn midpoint_time(&self, k: usize) -> f64 {
+        self.t0 + (k as f64 + 0.5) * self.h
+    }
+
+    /// Checks the call's inputs and stores the grid.
+    fn setup(&mut self, nl: usize, t0: f64, t1: f64, y: &[SVector<f64, N>]) -> Result<(), Error> {
+        if N == 0 {
+            return Err(Error::Invalid {
+                what: "BVP state dimension N is zero",
+            });
+        }
+        if y.len() < 2 {
+            return Err(Error::Invalid {
+                what: "BVP needs at least two nodes (one interval)",
+            });
+        }
+        let m = y.len() - 1;
+        if m > MAX_M {
+            return Err(Error::Capacity {
+                what: "BVP intervals",
+                needed: m,
+                capacity: MAX_M,
+            });
+        }
+        if nl > N {
+            return Err(Error::OutOfRange {
+                what: "n_left",
+                value: nl as f64,
+                min: 0.0,
+                max: N as f64,
+            });
+        }
+        Error::finite("t0", t0)?;
+        Error::finite("t1", t1)?;
+        if t1 == t0 {
+            return Err(Error::Invalid {
+                what: "BVP interval is empty (t1 == t0)",
+            });
+        }
+        if y.iter().any(|v| v.iter().any(|x| !x.is_finite())) {
+            return Err(Error::NonFinite {
+                what: "BVP node values",
+            });
+        }
+        self.m = m;
+        self.nl = nl;
+        self.t0 = t0;
+        self.h = (t1 - t0) / m as f64;
+        Error::finite("BVP step h", self.h)?;
+        Ok(())
+    }
+
+    /// Residual sweep: fills `E` (and the Jacobian blocks if `jac`); returns `(max |E|, ||E||^2)`.
+    fn sweep<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        y: &[SVector<f64, N>],
+        jac: bool,
+        calls: &mut usize,
+    ) -> Result<(f64, f64), EvalFail> {
+        let m = self.m;
+        let nl = self.nl;
+        let nr = N - nl;
+        let h = self.h;
+        let mut f = SVector::<f64, N>::zeros();
+        let mut j = SMatrix::<f64, N, N>::zeros();
+        let mut r = SVector::<f64, N>::zeros();
+        let mut max = 0.0_f64;
+        let mut sum = 0.0_f64;
+        let id = SMatrix::<f64, N, N>::identity();
+
+        // Left conditions, Eq. (6.13).
+        r.fill(0.0);
+        j.fill(0.0);
+        problem
+            .left(&y[0], &mut r, &mut j)
+            .map_err(EvalFail::Problem)?;
+        self.last.el.fill(0.0);
+        for i in 0..nl {
+            self.last.el[i] = r[i];
+            max = libm::fmax(max, libm::fabs(r[i]));
+            sum += r[i] * r[i];
+        }
+        if jac {
+            let tl = &mut self.stages[0].tl;
+            tl.fill(0.0);
+            for i in 0..nl {
+                for c in 0..N {
+                    tl[(i, c)] = j[(i, c)];
+                }
+            }
+        }
+        // Interior, Eq. (6.12) at the midpoint.
+        for k in 0..m {
+            let t = self.t0 + (k as f64 + 0.5) * h;
+            let ymid = (y[k] + y[k + 1]) * 0.5;
+            f.fill(0.0);
+            *calls += 1;
+            if jac {
+                j.fill(0.0);
+                problem
+                    .rhs_jacobian(k, t, &ymid, &mut f, &mut j)
+                    .map_err(EvalFail::Problem)?;
+                if j.iter().any(|v| !v.is_finite()) {
+                    return Err(EvalFail::NonFinite);
+                }
+                let hj = j * (0.5 * h);
+                let st = &mut self.stages[k];
+                st.bl = -id - hj;
+                st.br = id - hj;
+            } else {
+                problem
+                    .rhs(k, t, &ymid, &mut f)
+                    .map_err(EvalFail::Problem)?;
+            }
+            let e = y[k + 1] - y[k] - f * h;
+            for v in e.iter() {
+                max = libm::fmax(max, libm::fabs(*v));
+                sum += v * v;
+            }
+            self.stages[k].e = e;
+        }
+        // Right conditions, Eq. (6.14).
+        r.fill(0.0);
+        j.fill(0.0);
+        problem
+            .right(&y[m], &mut r, &mut j)
+            .map_err(EvalFail::Problem)?;
+        self.last.er.fill(0.0);
+        for i in 0..nr {
+            self.last.er[i] = r[i];
+            max = libm::fmax(max, libm::fabs(r[i]));
+            sum += r[i] * r[i];
+        }
+        if jac {
+            self.last.m.fill(0.0);
+            for i in 0..nr {
+                for c in 0..N {
+                    self.last.m[(nl + i, c)] = j[(i, c)];
+                }
+            }
+            let lm = &self.last.m;
+            let tl = &self.stages[0].tl;
+            if lm.iter().chain(tl.iter()).any(|v| !v.is_finite()) {
+                return Err(EvalFail::NonFinite);
+            }
+        }
+        if !sum.is_finite() || !max.is_finite() {
+            return Err(EvalFail::NonFinite);
+        }
+        Ok((max, sum))
+    }
+
+    /// Evaluates the residual `E(Y)`, Eqs. (6.12)-(6.14), at the nodes `y` (`M + 1` of them) on
+    /// `[t0, t1]` without solving; returns `max |E|`. Read it with [`Self::for_each_residual`].
+    pub fn residual<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        t0: f64,
+        t1: f64,
+        y: &[SVector<f64, N>],
+    ) -> Result<f64, Error> {
+        self.setup(problem.n_left(), t0, t1, y)?;
+        self.phase = PHASE_EMPTY;
+        let mut calls = 0;
+        match self.sweep(problem, y, false, &mut calls) {
+            Ok((max, _)) => {
+                self.phase = PHASE_RESIDUAL;
+                Ok(max)
+            }
+            Err(EvalFail::Problem(e)) => Err(e),
+            Err(EvalFail::NonFinite) => Err(Error::NonFinite {
+                what: "BVP residual",
+            }),
+        }
+    }
+
+    /// Evaluates the residual and assembles the Jacobian `dE/dY` at `y`; returns `max |E|`.
+    /// Read them with [`Self::for_each_residual`] and [`Self::for_each_jacobian_entry`].
+    pub fn assemble<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        t0: f64,
+        t1: f64,
+        y: &[SVector<f64, N>],
+    ) -> Result<f64, Error> {
+        self.setup(problem.n_left(), t0, t1, y)?;
+        self.phase = PHASE_EMPTY;
+        let mut calls = 0;
+        match self.sweep(problem, y, true, &mut calls) {
+            Ok((max, _)) => {
+                self.phase = PHASE_ASSEMBLED;
+                Ok(max)
+            }
+            Err(EvalFail::Problem(e)) => Err(e),
+            Err(EvalFail::NonFinite) => Err(Error::NonFinite {
+                what: "BVP Jacobian",
+            }),
+        }
+    }
+
+    /// Calls `f(row, value)` for every residual row in the staircase order of Fig. 6.1 (left
+    /// conditions, `E_1 .. E_M`, right conditions). Does nothing before a residual evaluation.
+    pub fn for_each_residual(&self, mut f: impl FnMut(usize, f64)) {
+        if self.phase == PHASE_EMPTY {
+            return;
+        }
+        let (m, nl) = (self.m, self.nl);
+        for i in 0..nl {
+            f(i, self.last.el[i]);
+        }
+        for k in 0..m {
+            for i in 0..N {
+                f(nl + k * N + i, self.stages[k].e[i]);
+            }
+        }
+        for i in 0..N - nl {
+            f(nl + m * N + i, self.last.er[i]);
+        }
+    }
+
+    /// Calls `f(row, column, value)` for every entry of the assembled Jacobian's nonzero blocks
+    /// (columns: node-major, `k N + j`). Only valid between [`Self::assemble`] and
+    /// [`Self::newton_step`], which factors it in place; otherwise returns an error.
+    pub fn for_each_jacobian_entry(
+        &self,
+        mut f: impl FnMut(usize, usize, f64),
+    ) -> Result<(), Error> {
+        if self.phase != PHASE_ASSEMBLED {
+            return Err(Error::Invalid {
+                what: "BVP Jacobian not assembled (or already factored)",
+            });
+        }
+        let (m, nl) = (self.m, self.nl);
+        for i in 0..nl {
+            for c in 0..N {
+                f(i, c, self.stages[0].tl[(i, c)]);
+            }
+        }
+        for k in 0..m {
+            let st = &self.stages[k];
+            for i in 0..N {
+                for c in 0..N {
+                    f(nl + k * N + i, k * N + c, st.bl[(i, c)]);
+                    f(nl + k * N + i, (k + 1) * N + c, st.br[(i, c)]);
+                }
+            }
+        }
+        for i in 0..N - nl {
+            for c in 0..N {
+                f(nl + m * N + i, m * N + c, self.last.m[(nl + i, c)]);
+            }
+        }
+        Ok(())
+    }
+
+    /// Factors the assembled Jacobian (block elimination) and solves `J dY = -E` for the Newton
+    /// step; read it with [`Self::step`].
+    pub fn newton_step(&mut self) -> Result<(), Error> {
+        if self.phase != PHASE_ASSEMBLED {
+            return Err(Error::Invalid {
+                what: "BVP Jacobian not assembled",
+            });
+        }
+        self.phase = PHASE_FACTORED;
+        match self.factor_and_solve() {
+            Ok(()) => {
+                self.phase = PHASE_STEPPED;
+                Ok(())
+            }
+            Err(FactorError::Singular) => Err(Error::Invalid {
+                what: "BVP Jacobian is singular",
+            }),
+            Err(FactorError::NonFinite) => Err(Error::NonFinite {
+                what: "BVP Newton step",
+            }),
+        }
+    }
+
+    fn factor_and_solve(&mut self) -> Result<(), FactorError> {
+        let (m, nl) = (self.m, self.nl);
+        block::factor(&mut self.stages[..m], &mut self.last, nl)?;
+        if block::solve(&mut self.stages[..m], &mut self.last, nl) {
+            Ok(())
+        } else {
+            Err(FactorError::NonFinite)
+        }
+    }
+
+    /// The Newton step at node `k` (`0..=M`) after [`Self::newton_step`] or a solve iteration.
+    pub fn step(&self, k: usize) -> Option<&SVector<f64, N>> {
+        if self.phase != PHASE_STEPPED {
+            None
+        } else if k < self.m {
+            Some(&self.stages[k].dy)
+        } else if k == self.m {
+            Some(&self.last.dy)
+        } else {
+            None
+        }
+    }
+
+    /// Residual `E_{k+1}` of interval `k` (`0..M`), Eq. (6.12), from the last evaluation.
+    pub fn interval_residual(&self, k: usize) -> Option<&SVector<f64, N>> {
+        if self.phase == PHASE_EMPTY || k >= self.m {
+            None
+        } else {
+            Some(&self.stages[k].e)
+        }
+    }
+
+    fn backup(&mut self, y: &[SVector<f64, N>]) {
+        let m = self.m;
+        for (st, yk) in self.stages[..m].iter_mut().zip(y) {
+            st.y_old = *yk;
+        }
+        self.last.y_old = y[m];
+    }
+
+    fn restore(&self, y: &mut [SVector<f64, N>]) {
+        let m = self.m;
+        for (yk, st) in y.iter_mut().zip(&self.stages[..m]) {
+            *yk = st.y_old;
+        }
+        y[m] = self.last.y_old;
+    }
+
+    /// `y = y_old + sigma dy`.
+    fn trial(&self, y: &mut [SVector<f64, N>], sigma: f64) {
+        let m = self.m;
+        for (yk, st) in y.iter_mut().zip(&self.stages[..m]) {
+            *yk = st.y_old + st.dy * sigma;
+        }
+        y[m] = self.last.y_old + self.last.dy * sigma;
+    }
+
+    /// Residual sweep recording counts in the report.
+    fn eval<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        y: &[SVector<f64, N>],
+        rep: &mut BvpReport,
+    ) -> Option<(f64, f64)> {
+        rep.residual_evaluations += 1;
+        match self.sweep(problem, y, false, &mut rep.rhs_calls) {
+            Ok(v) => Some(v),
+            Err(EvalFail::Problem(e)) => {
+                rep.problem_error = Some(e);
+                None
+            }
+            Err(EvalFail::NonFinite) => None,
+        }
+    }
+
+    /// Puts back the last accepted iterate and re-evaluates there, so the problem's per-interval
+    /// caches and the stored residual match the returned nodes.
+    fn restore_and_finish<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        y: &mut [SVector<f64, N>],
+        rep: &mut BvpReport,
+        status: BvpStatus,
+    ) -> BvpReport {
+        self.restore(y);
+        if let Some((max, _)) = self.eval(problem, y, rep) {
+            rep.residual = max;
+        }
+        self.phase = PHASE_RESIDUAL;
+        rep.status = status;
+        *rep
+    }
+
+    /// Solves the BVP on `[t0, t1]` by modified Newton with step halving, Eqs. (6.24)-(6.25).
+    ///
+    /// `y` holds the `M + 1` node values (`1 <= M <= MAX_M`): the initial guess on entry, the
+    /// last accepted iterate on return (never a non-finite one). Bad settings or inputs are an
+    /// `Err`; a solve that ran returns a report whose status says how it ended. Does not allocate.
+    pub fn solve<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        t0: f64,
+        t1: f64,
+        y: &mut [SVector<f64, N>],
+        settings: &BvpSettings<N>,
+    ) -> Result<BvpReport, Error> {
+        settings.validate()?;
+        self.setup(problem.n_left(), t0, t1, y)?;
+        self.phase = PHASE_EMPTY;
+        let mut rep = BvpReport::new(BvpStatus::MaxIterations);
+        let (mut rmax, mut phi) = match self.eval(problem, y, &mut rep) {
+            Some(v) => v,
+            None => {
+                rep.status = BvpStatus::NonFinite;
+                return Ok(rep);
+            }
+        };
+        self.phase = PHASE_RESIDUAL;
+        rep.residual = rmax;
+        rep.record(rmax);
+        self.backup(y);
+        for it in 0..settings.max_iterations {
+            rep.iterations = it + 1;
+            // Jacobian at the accepted iterate (the backup equals y here).
+            rep.jacobian_calls += self.m;
+            let mut unused = 0;
+            match self.sweep(problem, y, true, &mut unused) {
+                Ok(_) => self.phase = PHASE_ASSEMBLED,
+                Err(fail) => {
+                    if let EvalFail::Problem(e) = fail {
+                        rep.problem_error = Some(e);
+                    }
+                    return Ok(self.restore_and_finish(problem, y, &mut rep, BvpStatus::NonFinite));
+                }
+            }
+            self.phase = PHASE_FACTORED;
+            match self.factor_and_solve() {
+                Ok(()) => self.phase = PHASE_STEPPED,
+                Err(FactorError::Singular) => {
+                    return Ok(self.restore_and_finish(
+                        problem,
+                        y,
+                        &mut rep,
+                        BvpStatus::SingularJacobian,
+                    ))
+                }
+                Err(FactorError::NonFinite) => {
+                    return Ok(self.restore_and_finish(problem, y, &mut rep, BvpStatus::NonFinite))
+                }
+            }
+            // Scaled step size and the uniform shortening for max_step.
+            let mut s = 0.0_f64;
+            let mut sigma0 = 1.0_f64;
+            for k in 0..=self.m {
+                let d = if k < self.m {
+                    &self.stages[k].dy
+                } else {
+                    &self.last.dy
+                };
+                for jc in 0..N {
+                    let a = libm::fabs(d[jc]);
+                    s = libm::fmax(s, a / settings.scale[jc]);
+                    if a > settings.max_step[jc] {
+                        sigma0 = libm::fmin(sigma0, settings.max_step[jc] / a);
+                    }
+                }
+            }
+            rep.last_step = s;
+            let small = rmax <= settings.tol_residual && s <= settings.tol_step;
+            // Step halving, Eq. (6.25): the first sigma = 2^-i that decreases ||E||^2.
+            let mut accepted = None;
+            let mut sigma = sigma0;
+            for i in 0..=settings.max_halvings {
+                self.trial(y, sigma);
+                if let Some((rm, ph)) = self.eval(problem, y, &mut rep) {
+                    if ph < phi || (small && rm <= settings.tol_residual) {
+                        accepted = Some((rm, ph, sigma));
+                        rep.halvings += i;
+                        break;
+                    }
+                }
+                if small {
+                    // Already converged; a worse full step is simply not taken.
+                    break;
+                }
+                sigma *= 0.5;
+            }
+            match accepted {
+                Some((rm, ph, sg)) => {
+                    rmax = rm;
+                    phi = ph;
+                    rep.residual = rm;
+                    rep.record(rm);
+                    self.phase = PHASE_RESIDUAL;
+                    if small || (rm <= settings.tol_residual && sg * s <= settings.tol_step) {
+                        rep.status = BvpStatus::Converged;
+                        return Ok(rep);
+                    }
+                    self.backup(y);
+                }
+                None => {
+                    let status = if small {
+                        BvpStatus::Converged
+                    } else {
+                        BvpStatus::LineSearchStalled
+                    };
+                    return Ok(self.restore_and_finish(problem, y, &mut rep, status));
+                }
+            }
+        }
+        rep.status = BvpStatus::MaxIterations;
+        Ok(rep)
+    }
+}
