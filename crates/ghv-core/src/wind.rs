@@ -1,1 +1,510 @@
-//! Wind models (placeholder, being written).
+//! Wind models: the [`Wind`] trait, [`NoWind`] (the default) and a tabulated profile [`WindTable`].
+//!
+//! A wind is the air's velocity relative to the rotating Earth, east and north components, as a
+//! function of geometric altitude; the dynamics subtract it from the Earth-relative velocity to
+//! get the air-relative velocity of Eq. (3.29). The costate equations also need its altitude
+//! derivative, which every sample carries.
+//!
+//! The two shipped profiles ([`GUIDANCE_CSV`], [`TRUTH_CSV`]) are synthetic stand-ins for the
+//! dissertation's Kennedy Space Center winds (`data/winds/README.md` of this crate).
+
+use core::fmt;
+
+use crate::Error;
+
+/// Most knots a [`WindTable`] holds (it lives on the stack: no heap).
+pub const WIND_TABLE_CAPACITY: usize = 256;
+
+/// The wind profile the guidance plans with (0-300,000 ft every 2,500 ft).
+pub const GUIDANCE_CSV: &str = include_str!("../data/winds/guidance.csv");
+
+/// The wind profile the simulated vehicle flies through (0-300,000 ft every 2,500 ft).
+pub const TRUTH_CSV: &str = include_str!("../data/winds/truth.csv");
+
+/// The header line a wind CSV must start with.
+pub const WIND_CSV_HEADER: &str = "altitude_ft,east_ft_s,north_ft_s";
+
+/// Wind velocity (east, north), ft/s, and its altitude derivative at one altitude.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct WindSample {
+    /// Eastward wind (ft/s).
+    pub east_ft_s: f64,
+    /// Northward wind (ft/s).
+    pub north_ft_s: f64,
+    /// d(east)/dh (1/s), geometric altitude h in ft.
+    pub east_dh: f64,
+    /// d(north)/dh (1/s).
+    pub north_dh: f64,
+}
+
+/// A wind model: east/north wind as a function of geometric altitude.
+pub trait Wind {
+    /// Wind at geometric altitude `altitude_ft` (ft); a non-finite altitude is an error.
+    fn sample(&self, altitude_ft: f64) -> Result<WindSample, Error>;
+}
+
+impl<W: Wind + ?Sized> Wind for &W {
+    fn sample(&self, altitude_ft: f64) -> Result<WindSample, Error> {
+        (**self).sample(altitude_ft)
+    }
+}
+
+/// No wind: zero velocity and derivative at every altitude.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NoWind;
+
+impl Wind for NoWind {
+    fn sample(&self, altitude_ft: f64) -> Result<WindSample, Error> {
+        Error::finite("altitude_ft", altitude_ft)?;
+        Ok(WindSample::default())
+    }
+}
+
+/// Tabulated east/north wind versus geometric altitude, interpolated linearly, end values held.
+///
+/// Between knots the wind is linear and its derivative is the segment's slope (a knot belongs to
+/// the segment above it). Below the first knot and at or above the last one the end values hold
+/// and the derivative is 0.
+///
+/// # Memory
+/// Three arrays of [`WIND_TABLE_CAPACITY`] `f64` (6 KiB) inline, whatever the number of knots.
+#[derive(Clone, PartialEq)]
+pub struct WindTable {
+    altitude_ft: [f64; WIND_TABLE_CAPACITY],
+    east_ft_s: [f64; WIND_TABLE_CAPACITY],
+    north_ft_s: [f64; WIND_TABLE_CAPACITY],
+    len: usize,
+}
+
+impl fmt::Debug for WindTable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("WindTable")
+            .field("altitude_ft", &self.altitudes_ft())
+            .field("east_ft_s", &self.east_ft_s())
+            .field("north_ft_s", &self.north_ft_s())
+            .finish()
+    }
+}
+
+impl WindTable {
+    /// A table from knots: altitudes (ft) finite and strictly increasing, 2 to
+    /// [`WIND_TABLE_CAPACITY`] of them, and finite east and north winds (ft/s) of the same length.
+    pub fn new(altitude_ft: &[f64], east_ft_s: &[f64], north_ft_s: &[f64]) -> Result<Self, Error> {
+        let n = altitude_ft.len();
+        if east_ft_s.len() != n || north_ft_s.len() != n {
+            return Err(Error::Invalid {
+                what: "wind table: altitude, east and north columns differ in length",
+            });
+        }
+        if n > WIND_TABLE_CAPACITY {
+            return Err(Error::Capacity {
+                what: "wind table knots",
+                needed: n,
+                capacity: WIND_TABLE_CAPACITY,
+            });
+        }
+        let mut table = Self::empty();
+        table.altitude_ft[..n].copy_from_slice(altitude_ft);
+        table.east_ft_s[..n].copy_from_slice(east_ft_s);
+        table.north_ft_s[..n].copy_from_slice(north_ft_s);
+        table.len = n;
+        table.validate()?;
+        Ok(table)
+    }
+
+    /// Parses a CSV with the header [`WIND_CSV_HEADER`] and one knot per line (no heap).
+    ///
+    /// Blank lines and lines starting with `#` are skipped, fields may carry surrounding spaces,
+    /// and `\r\n` line ends are accepted. The knots must satisfy [`WindTable::new`]'s conditions.
+    pub fn from_csv_str(csv: &str) -> Result<Self, Error> {
+        let mut lines = csv
+            .lines()
+            .map(|l| l.trim_start_matches('\u{feff}').trim())
+            .filter(|l| !l.is_empty() && !l.starts_with('#'));
+        match lines.next() {
+            Some(header) if header_matches(header) => {}
+            Some(_) => {
+                return Err(Error::Invalid {
+                    what: "wind CSV: the header must be `altitude_ft,east_ft_s,north_ft_s`",
+                })
+            }
+            None => {
+                return Err(Error::Invalid {
+                    what: "wind CSV: empty",
+                })
+            }
+        }
+        let mut table = Self::empty();
+        let mut rows = 0;
+        for line in lines {
+            let mut fields = line.split(',');
+            let mut next = || -> Result<f64, Error> {
+                let field = fields.next().ok_or(Error::Invalid {
+                    what: "wind CSV: a row has fewer than 3 fields",
+                })?;
+                field.trim().parse::<f64>().map_err(|_| Error::Invalid {
+                    what: "wind CSV: a field is not a number",
+                })
+            };
+            let knot = [next()?, next()?, next()?];
+            if fields.next().is_some() {
+                return Err(Error::Invalid {
+                    what: "wind CSV: a row has more than 3 fields",
+                });
+            }
+            // Rows beyond the capacity are still parsed, to report how many are needed.
+            if rows < WIND_TABLE_CAPACITY {
+                table.altitude_ft[rows] = knot[0];
+                table.east_ft_s[rows] = knot[1];
+                table.north_ft_s[rows] = knot[2];
+            }
+            rows += 1;
+        }
+        if rows > WIND_TABLE_CAPACITY {
+            return Err(Error::Capacity {
+                what: "wind table knots",
+                needed: rows,
+                capacity: WIND_TABLE_CAPACITY,
+            });
+        }
+        table.len = rows;
+        table.validate()?;
+        Ok(table)
+    }
+
+    /// The shipped guidance profile ([`GUIDANCE_CSV`]).
+    pub fn guidance() -> Result<Self, Error> {
+        Self::from_csv_str(GUIDANCE_CSV)
+    }
+
+    /// The shipped truth profile ([`TRUTH_CSV`]).
+    pub fn truth() -> Result<Self, Error> {
+        Self::from_csv_str(TRUTH_CSV)
+    }
+
+    /// Number of knots.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the table has no knots (never true for a constructed table).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Knot altitudes (ft).
+    pub fn altitudes_ft(&self) -> &[f64] {
+        &self.altitude_ft[..self.len]
+    }
+
+    /// East wind at the knots (ft/s).
+    pub fn east_ft_s(&self) -> &[f64] {
+        &self.east_ft_s[..self.len]
+    }
+
+    /// North wind at the knots (ft/s).
+    pub fn north_ft_s(&self) -> &[f64] {
+        &self.north_ft_s[..self.len]
+    }
+
+    /// A table with no knots (not valid until filled).
+    fn empty() -> Self {
+        Self {
+            altitude_ft: [0.0; WIND_TABLE_CAPACITY],
+            east_ft_s: [0.0; WIND_TABLE_CAPACITY],
+            north_ft_s: [0.0; WIND_TABLE_CAPACITY],
+            len: 0,
+        }
+    }
+
+    /// Checks at least 2 knots, finite values and strictly increasing altitudes.
+    fn validate(&self) -> Result<(), Error> {
+        if self.len < 2 {
+            return Err(Error::Invalid {
+                what: "wind table: at least 2 knots are needed",
+            });
+        }
+        for i in 0..self.len {
+            Error::finite("wind table altitude_ft", self.altitude_ft[i])?;
+            Error::finite("wind table east_ft_s", self.east_ft_s[i])?;
+            Error::finite("wind table north_ft_s", self.north_ft_s[i])?;
+            if i > 0 && self.altitude_ft[i] <= self.altitude_ft[i - 1] {
+                return Err(Error::Invalid {
+                    what: "wind table: altitudes must be strictly increasing",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Whether a CSV header line is [`WIND_CSV_HEADER`], ignoring spaces around the fields.
+fn header_matches(line: &str) -> bool {
+    let mut got = line.split(',').map(str::trim);
+    let mut want = WIND_CSV_HEADER.split(',');
+    for _ in 0..4 {
+        match (got.next(), want.next()) {
+            (None, None) => return true,
+            (Some(g), Some(w)) if g == w => {}
+            _ => return false,
+        }
+    }
+    false
+}
+
+impl Wind for WindTable {
+    fn sample(&self, altitude_ft: f64) -> Result<WindSample, Error> {
+        let h = Error::finite("altitude_ft", altitude_ft)?;
+        let n = self.len;
+        let alt = &self.altitude_ft[..n];
+        let hold = |i: usize| WindSample {
+            east_ft_s: self.east_ft_s[i],
+            north_ft_s: self.north_ft_s[i],
+            east_dh: 0.0,
+            north_dh: 0.0,
+        };
+        if h < alt[0] {
+            return Ok(hold(0));
+        }
+        if h >= alt[n - 1] {
+            return Ok(hold(n - 1));
+        }
+        // alt[i] <= h < alt[i + 1].
+        let i = alt.partition_point(|&a| a <= h) - 1;
+        let dh = alt[i + 1] - alt[i];
+        let t = (h - alt[i]) / dh;
+        let de = self.east_ft_s[i + 1] - self.east_ft_s[i];
+        let dn = self.north_ft_s[i + 1] - self.north_ft_s[i];
+        Ok(WindSample {
+            east_ft_s: self.east_ft_s[i] + t * de,
+            north_ft_s: self.north_ft_s[i] + t * dn,
+            east_dh: de / dh,
+            north_dh: dn / dh,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::units::FT_PER_M;
+
+    fn hand_table() -> WindTable {
+        WindTable::new(
+            &[0.0, 1000.0, 3000.0],
+            &[10.0, 20.0, -10.0],
+            &[0.0, 5.0, 5.0],
+        )
+        .unwrap()
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * (1.0 + b.abs())
+    }
+
+    #[test]
+    fn interpolates_between_and_at_knots() {
+        let w = hand_table();
+        // (altitude, east, north, east', north'), by hand from the knots.
+        let cases = [
+            (0.0, 10.0, 0.0, 0.01, 0.005),
+            (500.0, 15.0, 2.5, 0.01, 0.005),
+            (250.0, 12.5, 1.25, 0.01, 0.005),
+            (1000.0, 20.0, 5.0, -0.015, 0.0),
+            (2000.0, 5.0, 5.0, -0.015, 0.0),
+            (2999.0, -9.985, 5.0, -0.015, 0.0),
+        ];
+        for (h, e, n, de, dn) in cases {
+            let s = w.sample(h).unwrap();
+            assert!(close(s.east_ft_s, e), "east at {h}: {} vs {e}", s.east_ft_s);
+            assert!(
+                close(s.north_ft_s, n),
+                "north at {h}: {} vs {n}",
+                s.north_ft_s
+            );
+            assert!(close(s.east_dh, de), "east' at {h}: {} vs {de}", s.east_dh);
+            assert!(
+                close(s.north_dh, dn),
+                "north' at {h}: {} vs {dn}",
+                s.north_dh
+            );
+        }
+    }
+
+    #[test]
+    fn holds_end_values_outside() {
+        let w = hand_table();
+        for (h, e, n) in [
+            (-1.0, 10.0, 0.0),
+            (-1e9, 10.0, 0.0),
+            (3000.0, -10.0, 5.0),
+            (1e12, -10.0, 5.0),
+        ] {
+            let s = w.sample(h).unwrap();
+            assert_eq!(
+                s,
+                WindSample {
+                    east_ft_s: e,
+                    north_ft_s: n,
+                    east_dh: 0.0,
+                    north_dh: 0.0
+                },
+                "at {h}"
+            );
+        }
+    }
+
+    #[test]
+    fn derivative_matches_central_differences() {
+        let w = WindTable::guidance().unwrap();
+        for i in 0..w.len() - 1 {
+            let (a, b) = (w.altitudes_ft()[i], w.altitudes_ft()[i + 1]);
+            let h = a + 0.37 * (b - a);
+            let d = 0.1 * (b - a);
+            let (p, m, s) = (
+                w.sample(h + d).unwrap(),
+                w.sample(h - d).unwrap(),
+                w.sample(h).unwrap(),
+            );
+            let fe = (p.east_ft_s - m.east_ft_s) / (2.0 * d);
+            let fnn = (p.north_ft_s - m.north_ft_s) / (2.0 * d);
+            assert!((fe - s.east_dh).abs() < 1e-12, "east' at {h}");
+            assert!((fnn - s.north_dh).abs() < 1e-12, "north' at {h}");
+        }
+    }
+
+    /// The README's formulas (h in km, m/s): guidance east u, north v; truth 1.2 u + 2 and
+    /// v + 4 exp(-((h-35)/8)^2).
+    fn readme_winds(h_ft: f64) -> ([f64; 2], [f64; 2]) {
+        let h = h_ft * 0.3048 / 1000.0;
+        let sq = |x: f64| x * x;
+        let u = 5.0
+            + 25.0 * libm::exp(-sq((h - 12.0) / 5.0))
+            + 25.0 * libm::exp(-sq((h - 48.0) / 12.0));
+        let v = 3.0 * libm::sin(2.0 * core::f64::consts::PI * h / 30.0);
+        let truth = [1.2 * u + 2.0, v + 4.0 * libm::exp(-sq((h - 35.0) / 8.0))];
+        (
+            [u * FT_PER_M, v * FT_PER_M],
+            [truth[0] * FT_PER_M, truth[1] * FT_PER_M],
+        )
+    }
+
+    #[test]
+    fn shipped_profiles_parse_and_match_readme_formulas() {
+        let g = WindTable::guidance().unwrap();
+        let t = WindTable::truth().unwrap();
+        assert_eq!(g.len(), 121);
+        assert_eq!(t.len(), 121);
+        assert_eq!(g.altitudes_ft()[120], 300_000.0);
+        // Every knot, to the files' 3-decimal rounding.
+        for i in 0..g.len() {
+            let h = g.altitudes_ft()[i];
+            assert_eq!(t.altitudes_ft()[i], h);
+            let (gw, tw) = readme_winds(h);
+            let (gs, ts) = (g.sample(h).unwrap(), t.sample(h).unwrap());
+            let tol = 0.0005 + 1e-9;
+            assert!((gs.east_ft_s - gw[0]).abs() <= tol, "guidance east at {h}");
+            assert!(
+                (gs.north_ft_s - gw[1]).abs() <= tol,
+                "guidance north at {h}"
+            );
+            assert!((ts.east_ft_s - tw[0]).abs() <= tol, "truth east at {h}");
+            assert!((ts.north_ft_s - tw[1]).abs() <= tol, "truth north at {h}");
+        }
+        // A few hand-checked values: h = 0 gives u = 5 + 25 exp(-5.76) + 25 exp(-16) = 5.0788 m/s.
+        assert!((g.sample(0.0).unwrap().east_ft_s - 16.663).abs() < 1e-12);
+        // Between knots, linear interpolation stays within 0.3 ft/s of the smooth profile.
+        for h in [76_000.0, 101_234.0, 130_000.0, 199_999.0] {
+            let (gw, _) = readme_winds(h);
+            let s = g.sample(h).unwrap();
+            assert!(
+                (s.east_ft_s - gw[0]).abs() < 0.3,
+                "guidance east between knots at {h}"
+            );
+        }
+    }
+
+    #[test]
+    fn csv_variants_and_errors() {
+        let ok = "# comment\r\n altitude_ft, east_ft_s ,north_ft_s\r\n0,1,2\r\n\r\n10, 3 ,4\n";
+        let w = WindTable::from_csv_str(ok).unwrap();
+        assert_eq!(w.altitudes_ft(), &[0.0, 10.0]);
+        assert_eq!(w.east_ft_s(), &[1.0, 3.0]);
+        assert_eq!(w.north_ft_s(), &[2.0, 4.0]);
+        let invalid =
+            |csv: &str| matches!(WindTable::from_csv_str(csv), Err(Error::Invalid { .. }));
+        assert!(invalid(""));
+        assert!(invalid("alt,east,north\n0,1,2\n1,2,3\n"));
+        assert!(invalid("altitude_ft,east_ft_s,north_ft_s\n0,1,2\n"));
+        assert!(invalid("altitude_ft,east_ft_s,north_ft_s\n0,1,2\n1,2\n"));
+        assert!(invalid(
+            "altitude_ft,east_ft_s,north_ft_s\n0,1,2\n1,2,3,4\n"
+        ));
+        assert!(invalid("altitude_ft,east_ft_s,north_ft_s\n0,1,2\n1,x,3\n"));
+        assert!(invalid("altitude_ft,east_ft_s,north_ft_s\n0,1,2\n0,2,3\n"));
+        assert!(invalid("altitude_ft,east_ft_s,north_ft_s\n5,1,2\n1,2,3\n"));
+        assert!(matches!(
+            WindTable::from_csv_str("altitude_ft,east_ft_s,north_ft_s\n0,1,2\nNaN,2,3\n"),
+            Err(Error::NonFinite { .. })
+        ));
+        assert!(matches!(
+            WindTable::from_csv_str("altitude_ft,east_ft_s,north_ft_s\n0,1,2\n1,inf,3\n"),
+            Err(Error::NonFinite { .. })
+        ));
+        // Too many rows for the fixed capacity.
+        let mut big = std::string::String::from(WIND_CSV_HEADER);
+        for i in 0..(WIND_TABLE_CAPACITY + 3) {
+            big.push_str(&std::format!("\n{i},0,0"));
+        }
+        assert_eq!(
+            WindTable::from_csv_str(&big),
+            Err(Error::Capacity {
+                what: "wind table knots",
+                needed: WIND_TABLE_CAPACITY + 3,
+                capacity: WIND_TABLE_CAPACITY
+            })
+        );
+    }
+
+    #[test]
+    fn constructor_errors_and_non_finite_altitude() {
+        assert!(matches!(
+            WindTable::new(&[0.0], &[1.0], &[1.0]),
+            Err(Error::Invalid { .. })
+        ));
+        assert!(matches!(
+            WindTable::new(&[0.0, 1.0], &[1.0], &[1.0, 2.0]),
+            Err(Error::Invalid { .. })
+        ));
+        assert!(matches!(
+            WindTable::new(&[0.0, 2.0, 1.0], &[0.0; 3], &[0.0; 3]),
+            Err(Error::Invalid { .. })
+        ));
+        assert!(matches!(
+            WindTable::new(&[0.0, f64::NAN], &[0.0; 2], &[0.0; 2]),
+            Err(Error::NonFinite { .. })
+        ));
+        assert!(matches!(
+            WindTable::new(&[0.0, 1.0], &[0.0, 1.0], &[f64::INFINITY, 0.0]),
+            Err(Error::NonFinite { .. })
+        ));
+        let many = [0.0; WIND_TABLE_CAPACITY + 1];
+        assert!(matches!(
+            WindTable::new(&many, &many, &many),
+            Err(Error::Capacity { .. })
+        ));
+        let w = hand_table();
+        assert_eq!(
+            w.sample(f64::NAN),
+            Err(Error::NonFinite {
+                what: "altitude_ft"
+            })
+        );
+        assert!(NoWind.sample(f64::NAN).is_err());
+        assert_eq!(NoWind.sample(123.0), Ok(WindSample::default()));
+        let dynamic: &dyn Wind = &w;
+        assert_eq!(dynamic.sample(500.0), w.sample(500.0));
+        assert!(!w.is_empty());
+    }
+}
