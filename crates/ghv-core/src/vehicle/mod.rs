@@ -1,1 +1,294 @@
-//! Vehicle models (placeholder, being written).
+//! Vehicle models: the [`Aerodynamics`] and [`Engine`] traits and the GHAME vehicle (Chapter 5,
+//! Appendix A).
+//!
+//! A model returns its outputs as second-order jets ([`Jet`]) in its own few inputs: the
+//! aerodynamic coefficients in (Mach, alpha), the engine outputs in (density, relative speed,
+//! Mach, alpha) at a given throttle. The optimal-control code composes them with
+//! [`Jet::chain`] into partials in the state and control. Angles are in RADIANS at the traits
+//! (the GHAME fits and tables use degrees inside; the partials are converted).
+//!
+//! Every model also has a plain-`f64` path ([`Aerodynamics::coefficient_values`],
+//! [`Engine::values`]) for the truth propagator; for GHAME it runs the same code with `f64` in
+//! place of the jets, so its numbers equal the jets' values bit for bit.
+
+use core::ops::{Add, Mul, Sub};
+
+use crate::ad::Jet;
+use crate::Error;
+
+pub mod ghame;
+pub mod ghame_data;
+
+pub use ghame::{GhameAero, GhameEngine, ModelSource};
+
+/// Aerodynamic coefficients with first and second partials in (Mach, alpha [rad]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AeroSample {
+    /// Lift coefficient C_L, Eq. (5.3).
+    pub cl: Jet<2>,
+    /// Drag coefficient C_D, Eq. (5.4).
+    pub cd: Jet<2>,
+    /// Axial-force coefficient C_A (along -x_body), Eq. (5.5).
+    pub ca: Jet<2>,
+    /// Normal-force coefficient C_N, Eq. (5.6) as corrected (C_L cos + C_D sin).
+    pub cn: Jet<2>,
+}
+
+/// Aerodynamic coefficients, values only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AeroValues {
+    /// Lift coefficient C_L.
+    pub cl: f64,
+    /// Drag coefficient C_D.
+    pub cd: f64,
+    /// Axial-force coefficient C_A.
+    pub ca: f64,
+    /// Normal-force coefficient C_N.
+    pub cn: f64,
+}
+
+impl AeroSample {
+    /// The values without the partials.
+    pub fn values(&self) -> AeroValues {
+        AeroValues {
+            cl: self.cl.v,
+            cd: self.cd.v,
+            ca: self.ca.v,
+            cn: self.cn.v,
+        }
+    }
+}
+
+/// An aerodynamic model: force coefficients as functions of Mach and angle of attack.
+pub trait Aerodynamics {
+    /// Reference area S_ref (ft^2) of the coefficients.
+    fn reference_area_ft2(&self) -> f64;
+
+    /// Coefficients with first and second partials in (Mach, alpha [rad]), in that order.
+    fn coefficients(&self, mach: f64, alpha_rad: f64) -> Result<AeroSample, Error>;
+
+    /// Coefficient values only (the fast path; defaults to the values of [`Self::coefficients`]).
+    fn coefficient_values(&self, mach: f64, alpha_rad: f64) -> Result<AeroValues, Error> {
+        self.coefficients(mach, alpha_rad).map(|s| s.values())
+    }
+}
+
+/// Index of density in the engine jets.
+pub const ENGINE_DENSITY: usize = 0;
+/// Index of the Earth-relative speed in the engine jets.
+pub const ENGINE_SPEED: usize = 1;
+/// Index of Mach in the engine jets.
+pub const ENGINE_MACH: usize = 2;
+/// Index of the angle of attack (rad) in the engine jets.
+pub const ENGINE_ALPHA: usize = 3;
+
+/// Engine output with first and second partials in (density [slug/ft^3], relative speed [ft/s],
+/// Mach, alpha [rad]) at a given throttle, plus first partials in the throttle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineSample {
+    /// Thrust (lbf) along the body x-axis, Eq. (5.10).
+    pub thrust_lbf: Jet<4>,
+    /// Specific impulse (s).
+    pub isp_s: Jet<4>,
+    /// Fuel mass flow (slug/s), mdot = T / (G0 Isp).
+    pub fuel_flow_slug_s: Jet<4>,
+    /// dT/dphi_t (lbf per unit throttle).
+    pub thrust_dthrottle: f64,
+    /// dIsp/dphi_t (s per unit throttle).
+    pub isp_dthrottle: f64,
+    /// d(mdot)/dphi_t (slug/s per unit throttle).
+    pub fuel_flow_dthrottle: f64,
+}
+
+/// Engine output, values only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineValues {
+    /// Thrust (lbf).
+    pub thrust_lbf: f64,
+    /// Specific impulse (s).
+    pub isp_s: f64,
+    /// Fuel mass flow (slug/s).
+    pub fuel_flow_slug_s: f64,
+}
+
+impl EngineSample {
+    /// The values without the partials.
+    pub fn values(&self) -> EngineValues {
+        EngineValues {
+            thrust_lbf: self.thrust_lbf.v,
+            isp_s: self.isp_s.v,
+            fuel_flow_slug_s: self.fuel_flow_slug_s.v,
+        }
+    }
+}
+
+/// An air-breathing engine model: thrust and fuel flow from the flight condition and throttle.
+pub trait Engine {
+    /// Largest throttle setting accepted (the smallest is 0).
+    fn max_throttle(&self) -> f64;
+
+    /// Thrust, Isp and fuel flow with partials in (density, relative speed, Mach, alpha [rad]),
+    /// see [`EngineSample`]; `throttle` is a plain input in `[0, max_throttle]`.
+    fn sample(
+        &self,
+        density_slug_ft3: f64,
+        relative_speed_ft_s: f64,
+        mach: f64,
+        alpha_rad: f64,
+        throttle: f64,
+    ) -> Result<EngineSample, Error>;
+
+    /// Values only (the fast path; defaults to the values of [`Self::sample`]).
+    fn values(
+        &self,
+        density_slug_ft3: f64,
+        relative_speed_ft_s: f64,
+        mach: f64,
+        alpha_rad: f64,
+        throttle: f64,
+    ) -> Result<EngineValues, Error> {
+        self.sample(
+            density_slug_ft3,
+            relative_speed_ft_s,
+            mach,
+            alpha_rad,
+            throttle,
+        )
+        .map(|s| s.values())
+    }
+}
+
+/// Axial and normal coefficients from lift and drag, Eqs. (5.5)-(5.6):
+/// `CA = -CL sin(alpha) + CD cos(alpha)`, `CN = CL cos(alpha) + CD sin(alpha)`.
+/// (The text's Eq. (5.6) prints `CD cos + CD sin`; this is the corrected form.)
+pub fn axial_normal(cl: f64, cd: f64, alpha_rad: f64) -> (f64, f64) {
+    axial_normal_generic(cl, cd, alpha_rad)
+}
+
+/// [`axial_normal`] on jets (any number of variables).
+pub fn axial_normal_jet<const N: usize>(
+    cl: Jet<N>,
+    cd: Jet<N>,
+    alpha_rad: Jet<N>,
+) -> (Jet<N>, Jet<N>) {
+    axial_normal_generic(cl, cd, alpha_rad)
+}
+
+pub(crate) fn axial_normal_generic<S: Real>(cl: S, cd: S, alpha: S) -> (S, S) {
+    let (s, c) = (alpha.sin(), alpha.cos());
+    (cd * c - cl * s, cl * c + cd * s)
+}
+
+/// The arithmetic the models are written in, implemented by `f64` and [`Jet`], so that one
+/// piece of code gives both the fast values and the jets (with identical values: every
+/// operation is the same IEEE operation in both; no `/` between two scalars is used, only
+/// `recip`).
+pub(crate) trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+{
+    /// A constant.
+    fn cst(v: f64) -> Self;
+    /// The value.
+    fn val(&self) -> f64;
+    /// Reciprocal.
+    fn recip(self) -> Self;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// Natural logarithm.
+    fn ln(self) -> Self;
+    /// Sine.
+    fn sin(self) -> Self;
+    /// Cosine.
+    fn cos(self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline]
+    fn cst(v: f64) -> Self {
+        v
+    }
+    #[inline]
+    fn val(&self) -> f64 {
+        *self
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        libm::sqrt(self)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        libm::log(self)
+    }
+    #[inline]
+    fn sin(self) -> Self {
+        libm::sin(self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        libm::cos(self)
+    }
+}
+
+impl<const N: usize> Real for Jet<N> {
+    #[inline]
+    fn cst(v: f64) -> Self {
+        Jet::constant(v)
+    }
+    #[inline]
+    fn val(&self) -> f64 {
+        self.v
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        Jet::recip(&self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        Jet::sqrt(&self)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        Jet::ln(&self)
+    }
+    #[inline]
+    fn sin(self) -> Self {
+        Jet::sin(&self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        Jet::cos(&self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eqs. (5.5)-(5.6) at alpha = 0 (CA = CD, CN = CL) and 90 deg (CA = -CL, CN = CD).
+    #[test]
+    fn axial_normal_identities() {
+        let (cl, cd) = (0.37, 0.052);
+        let (ca, cn) = axial_normal(cl, cd, 0.0);
+        assert_eq!((ca, cn), (cd, cl));
+        let (ca, cn) = axial_normal(cl, cd, core::f64::consts::FRAC_PI_2);
+        assert!((ca + cl).abs() < 1e-15, "CA(90 deg) = {ca}, want {}", -cl);
+        assert!((cn - cd).abs() < 1e-15, "CN(90 deg) = {cn}, want {cd}");
+        // Rotation: CA^2 + CN^2 = CL^2 + CD^2 at any alpha.
+        let (ca, cn) = axial_normal(cl, cd, 0.3);
+        assert!((ca * ca + cn * cn - cl * cl - cd * cd).abs() < 1e-15);
+        // The jet version has the same values.
+        let a = Jet::<2>::variable(0.3, 1);
+        let (caj, cnj) = axial_normal_jet(Jet::constant(cl), Jet::constant(cd), a);
+        assert_eq!((caj.v, cnj.v), (ca, cn));
+    }
+}
