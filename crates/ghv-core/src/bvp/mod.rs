@@ -17,6 +17,44 @@
 //!
 //! Nothing here allocates: the caller owns a [`BvpWorkspace`] (build it once, on the heap with
 //! [`BvpWorkspace::new_boxed`] when it is large) and the node array.
+//!
+//! # Example: a free final time as a constant state
+//! Reach `x = 1` from `x = 0` at speed 2: with `s = t / T` in `[0, 1]`, `y = (x, T)`,
+//! `dx/ds = 2 T`, `dT/ds = 0`, one condition at each end; the solver finds `T = 0.5`.
+//! ```
+//! use ghv_core::bvp::{BvpProblem, BvpSettings, BvpStatus, BvpWorkspace};
+//! use ghv_core::Error;
+//! use nalgebra::{SMatrix, SVector};
+//! type V = SVector<f64, 2>;
+//! type J = SMatrix<f64, 2, 2>;
+//!
+//! struct Reach;
+//! impl BvpProblem<2> for Reach {
+//!     fn n_left(&self) -> usize { 1 }
+//!     fn rhs(&mut self, _k: usize, _s: f64, y: &V, f: &mut V) -> Result<(), Error> {
+//!         f[0] = 2.0 * y[1]; // dx/ds = T dx/dt
+//!         f[1] = 0.0;        // the parameter is constant
+//!         Ok(())
+//!     }
+//!     fn left(&mut self, y0: &V, r: &mut V, j: &mut J) -> Result<(), Error> {
+//!         r[0] = y0[0];
+//!         j[(0, 0)] = 1.0;
+//!         Ok(())
+//!     }
+//!     fn right(&mut self, yf: &V, r: &mut V, j: &mut J) -> Result<(), Error> {
+//!         r[0] = yf[0] - 1.0;
+//!         j[(0, 0)] = 1.0;
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let mut ws = BvpWorkspace::<2, 20>::new();
+//! let mut y = [V::new(0.0, 3.0); 21]; // M = 20 intervals, guess T = 3
+//! let report = ws.solve(&mut Reach, 0.0, 1.0, &mut y, &BvpSettings::default())?;
+//! assert_eq!(report.status, BvpStatus::Converged);
+//! assert!((y[20][1] - 0.5).abs() < 1e-12);
+//! # Ok::<(), Error>(())
+//! ```
 
 mod block;
 mod workspace;

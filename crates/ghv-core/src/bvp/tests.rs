@@ -759,3 +759,87 @@ fn boxed_workspace_is_zeroed_like_new() {
     assert_eq!(b.intervals(), 0);
     assert!(b.step(0).is_none());
 }
+
+#[test]
+fn max_step_limits_each_iteration() {
+    let mut ws = BvpWorkspace::<2, 100>::new_boxed();
+    let limited = BvpSettings {
+        max_step: V::<2>::new(0.01, f64::INFINITY),
+        ..BvpSettings::default()
+    };
+    // One iteration from zero: the full Newton step would lift y to ~0.14.
+    let mut y = guess(100, 0.0, 1.0, |_| V::<2>::zeros());
+    let one = BvpSettings {
+        max_iterations: 1,
+        ..limited
+    };
+    let rep = ws
+        .solve(&mut Bratu { lambda: 1.0 }, 0.0, 1.0, &mut y, &one)
+        .unwrap();
+    assert_eq!(rep.status, BvpStatus::MaxIterations);
+    let peak = y.iter().map(|v| v[0].abs()).fold(0.0, f64::max);
+    assert!(peak <= 0.01 * (1.0 + 1e-12) && peak > 0.009, "peak {peak}");
+    // Limited steps still converge, in more iterations than the free ones.
+    let mut y = guess(100, 0.0, 1.0, |_| V::<2>::zeros());
+    let rep_l = ws
+        .solve(&mut Bratu { lambda: 1.0 }, 0.0, 1.0, &mut y, &limited)
+        .unwrap();
+    let mut y2 = guess(100, 0.0, 1.0, |_| V::<2>::zeros());
+    let rep_f = ws
+        .solve(
+            &mut Bratu { lambda: 1.0 },
+            0.0,
+            1.0,
+            &mut y2,
+            &BvpSettings::default(),
+        )
+        .unwrap();
+    assert!(rep_l.converged() && rep_f.converged());
+    assert!(
+        rep_l.iterations > rep_f.iterations + 5,
+        "{rep_l:?} {rep_f:?}"
+    );
+    assert!((y[0][1] - y2[0][1]).abs() < 1e-9);
+}
+
+/// A problem caching a per-interval value (as the ascent problem caches its control): after a
+/// solve the cache must match the returned nodes.
+struct Cached {
+    inner: Bratu,
+    cache: [f64; 40],
+}
+impl BvpProblem<2> for Cached {
+    fn n_left(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, k: usize, t: f64, y: &V<2>, f: &mut V<2>) -> Result<(), Error> {
+        self.cache[k] = y[0];
+        self.inner.rhs(k, t, y, f)
+    }
+    fn left(&mut self, y0: &V<2>, r: &mut V<2>, j: &mut Mx<2>) -> Result<(), Error> {
+        self.inner.left(y0, r, j)
+    }
+    fn right(&mut self, yf: &V<2>, r: &mut V<2>, j: &mut Mx<2>) -> Result<(), Error> {
+        self.inner.right(yf, r, j)
+    }
+}
+
+#[test]
+fn per_interval_cache_matches_returned_nodes() {
+    let mut ws = BvpWorkspace::<2, 40>::new();
+    let mut p = Cached {
+        inner: Bratu { lambda: 1.0 },
+        cache: [f64::NAN; 40],
+    };
+    for max_iterations in [1, 2, 50] {
+        let mut y = guess(40, 0.0, 1.0, |_| V::<2>::zeros());
+        let set = BvpSettings {
+            max_iterations,
+            ..BvpSettings::default()
+        };
+        ws.solve(&mut p, 0.0, 1.0, &mut y, &set).unwrap();
+        for k in 0..40 {
+            assert_eq!(p.cache[k], 0.5 * (y[k][0] + y[k + 1][0]), "interval {k}");
+        }
+    }
+}
