@@ -211,6 +211,7 @@ impl<const N: usize> Mul for Jet<N> {
 impl<const N: usize> Div for Jet<N> {
     type Output = Self;
     #[inline]
+    #[allow(clippy::suspicious_arithmetic_impl)] // a / b = a * (1/b), with the jet of 1/b
     fn div(self, o: Self) -> Self {
         self * o.recip()
     }

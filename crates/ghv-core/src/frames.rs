@@ -66,10 +66,10 @@ pub fn speed_path_heading(r: &Vec3, v: &Vec3) -> Result<(f64, f64, f64), Error> 
     let (up, east, north) = local_axes(r)?;
     let s = v3::norm(v);
     let vu = v3::dot(v, &up);
-    let gamma = atan2(
-        vu,
-        sqrt(v3::dot(v, &east).powi(2) + v3::dot(v, &north).powi(2)),
-    );
+    let gamma = atan2(vu, {
+        let (ve, vn) = (v3::dot(v, &east), v3::dot(v, &north));
+        sqrt(ve * ve + vn * vn)
+    });
     let heading = atan2(v3::dot(v, &east), v3::dot(v, &north));
     Ok((s, gamma, heading))
 }

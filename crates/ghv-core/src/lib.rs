@@ -9,12 +9,16 @@
 //! Nothing on the solve path allocates: the caller owns the workspaces.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
+// Index loops mirror the equations; `!(x > 0.0)` is deliberate: it is also true for NaN.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod ad;
 pub mod atmosphere;
 pub mod bvp;
+pub mod dynamics;
 pub mod error;
 pub mod frames;
+pub mod ocp;
 pub mod units;
 pub mod vehicle;
 pub mod wind;

@@ -1,0 +1,312 @@
+//! Nondimensional 3-D point-mass equations of motion over a rotating spherical Earth,
+//! Eqs. (3.24)-(3.30), and a fixed-step RK4 propagator.
+//!
+//! State x = (r, V, m): inertial position and velocity (units R0 and sqrt(R0 G0)) and mass
+//! (fraction of m0). Control: angle of attack `alpha` and roll `roll` about the relative velocity
+//! (Sec. 3.1.5 with the parametrization of the method notes): with 1_Vr the relative-velocity
+//! direction, e1 the unit vector normal to it in the vertical plane (pointing up) and
+//! e2 = 1_Vr x e1 (pointing right), the lift-side normal is 1_s = cos(roll) e1 + sin(roll) e2,
+//! the body axis 1_b = cos(alpha) 1_Vr + sin(alpha) 1_s and the body normal
+//! 1_n = -sin(alpha) 1_Vr + cos(alpha) 1_s. Thrust acts along 1_b, the axial force along -1_b and
+//! the normal force along 1_n. Roll 0 is wings level with lift up; positive roll tilts the lift
+//! to the right. Everything is generic over [`Scalar`] so the same code yields values (f64) and
+//! derivatives ([`crate::ad::Jet`]).
+
+use crate::ad::{v3, Jet, Scalar};
+use crate::atmosphere::Atmosphere;
+use crate::units::{speed_unit_ft_s, time_unit_s, Scales, R0_FT};
+use crate::vehicle::{Aerodynamics, Engine};
+use crate::wind::Wind;
+use crate::Error;
+
+/// The models a trajectory is flown (or planned) with.
+#[derive(Clone, Copy)]
+pub struct Models<'a> {
+    /// Atmosphere (density and speed of sound versus altitude).
+    pub atmosphere: &'a dyn Atmosphere,
+    /// Aerodynamic coefficients.
+    pub aero: &'a dyn Aerodynamics,
+    /// Engine thrust and fuel flow.
+    pub engine: &'a dyn Engine,
+    /// Wind versus altitude.
+    pub wind: &'a dyn Wind,
+}
+
+/// Fixed parameters of the dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Environment {
+    /// Interface-unit scales (reference weight m0 G0).
+    pub scales: Scales,
+    /// Nondimensional Earth rotation rate (0 for a non-rotating Earth).
+    pub omega: f64,
+}
+
+impl Environment {
+    /// Rotating (or not) Earth for an initial weight `weight0_lb`.
+    pub fn new(weight0_lb: f64, rotating: bool) -> Self {
+        let scales = Scales::new(weight0_lb);
+        let omega = if rotating { scales.omega_e() } else { 0.0 };
+        Self { scales, omega }
+    }
+}
+
+/// Angle of attack and roll about the relative velocity (radians), and throttle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Control<S> {
+    /// Angle of attack.
+    pub alpha: S,
+    /// Roll (bank) about the relative velocity.
+    pub roll: S,
+}
+
+/// Plain-number by-products of one evaluation (interface units), for telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Aux {
+    /// Geometric altitude (ft).
+    pub altitude_ft: f64,
+    /// Earth-relative airspeed (ft/s).
+    pub relative_speed_ft_s: f64,
+    /// Mach number.
+    pub mach: f64,
+    /// Dynamic pressure (psf).
+    pub qbar_psf: f64,
+    /// Thrust (lbf).
+    pub thrust_lbf: f64,
+    /// Density (slug/ft^3).
+    pub density: f64,
+    /// Speed of sound (ft/s).
+    pub speed_of_sound_ft_s: f64,
+}
+
+/// Unit vectors (1_Vr, e1, e2) of the relative-velocity frame and |Vr|.
+pub type WindFrame<S> = ([S; 3], [S; 3], [S; 3], S);
+
+/// The relative-velocity frame (1_Vr, e1, e2) and |Vr| at position `r`.
+pub fn wind_frame<S: Scalar>(r: &[S; 3], vr: &[S; 3]) -> Result<WindFrame<S>, Error> {
+    let vrn = v3::norm(vr);
+    if !(vrn.value() > 1e-12) {
+        return Err(Error::Invalid {
+            what: "relative speed is zero: attitude undefined",
+        });
+    }
+    let one_vr = v3::scale(vr, S::cst(1.0) / vrn);
+    let rn = v3::norm(r);
+    let up = v3::scale(r, S::cst(1.0) / rn);
+    let c = v3::dot(&up, &one_vr);
+    let e1 = v3::sub(&up, &v3::scale(&one_vr, c));
+    let e1n = v3::norm(&e1);
+    if !(e1n.value() > 1e-9) {
+        return Err(Error::Invalid {
+            what: "relative velocity is vertical: roll reference undefined",
+        });
+    }
+    let e1 = v3::scale(&e1, S::cst(1.0) / e1n);
+    let e2 = v3::cross(&one_vr, &e1);
+    Ok((one_vr, e1, e2, vrn))
+}
+
+/// Body axis 1_b and body normal 1_n for a control in the relative-velocity frame.
+pub fn body_axes<S: Scalar>(
+    one_vr: &[S; 3],
+    e1: &[S; 3],
+    e2: &[S; 3],
+    u: &Control<S>,
+) -> ([S; 3], [S; 3]) {
+    let (sr, cr) = (u.roll.sin(), u.roll.cos());
+    let (sa, ca) = (u.alpha.sin(), u.alpha.cos());
+    let side = v3::add(&v3::scale(e1, cr), &v3::scale(e2, sr));
+    let b = v3::add(&v3::scale(one_vr, ca), &v3::scale(&side, sa));
+    let n = v3::sub(&v3::scale(&side, ca), &v3::scale(one_vr, sa));
+    (b, n)
+}
+
+/// Earth-relative air velocity, Eq. (3.29): V - omega x r - V_wind(r), nondimensional.
+pub fn air_velocity<S: Scalar>(
+    wind: &dyn Wind,
+    env: &Environment,
+    r: &[S; 3],
+    v: &[S; 3],
+    altitude_ft: S,
+) -> Result<[S; 3], Error> {
+    let w = env.omega;
+    let mut vr = [v[0] + r[1] * w, v[1] - r[0] * w, v[2]];
+    let ws = wind.sample(altitude_ft.value())?;
+    if ws.east_ft_s != 0.0 || ws.north_ft_s != 0.0 || ws.east_dh != 0.0 || ws.north_dh != 0.0 {
+        let vu = speed_unit_ft_s();
+        let e_amp = S::lift(
+            &Jet::<1> {
+                v: ws.east_ft_s / vu,
+                g: [ws.east_dh / vu],
+                h: [[0.0]],
+            },
+            &[altitude_ft],
+        );
+        let n_amp = S::lift(
+            &Jet::<1> {
+                v: ws.north_ft_s / vu,
+                g: [ws.north_dh / vu],
+                h: [[0.0]],
+            },
+            &[altitude_ft],
+        );
+        // east = z x r / |z x r|, north = up x east.
+        let rho = (r[0] * r[0] + r[1] * r[1]).sqrt();
+        let east = [-r[1] / rho, r[0] / rho, S::cst(0.0)];
+        let rn = v3::norm(r);
+        let up = v3::scale(r, S::cst(1.0) / rn);
+        let north = v3::cross(&up, &east);
+        for i in 0..3 {
+            vr[i] = vr[i] - east[i] * e_amp - north[i] * n_amp;
+        }
+    }
+    Ok(vr)
+}
+
+/// The state derivative dx/dt, Eqs. (3.24)-(3.26), for state `x = (r, V, m)` and control `u` at
+/// throttle `throttle`. Returns it with plain-number by-products.
+pub fn state_derivative<S: Scalar>(
+    models: &Models<'_>,
+    env: &Environment,
+    x: &[S; 7],
+    u: &Control<S>,
+    throttle: f64,
+) -> Result<([S; 7], Aux), Error> {
+    let r = [x[0], x[1], x[2]];
+    let v = [x[3], x[4], x[5]];
+    let m = x[6];
+    if !(m.value() > 0.0) {
+        return Err(Error::Invalid {
+            what: "mass is not positive",
+        });
+    }
+    let rn = v3::norm(&r);
+    let h_ft = (rn - 1.0) * R0_FT;
+    let atm = models.atmosphere.sample(h_ft.value())?;
+    let rho = S::lift(
+        &Jet::<1> {
+            v: atm.density,
+            g: [atm.density_dh],
+            h: [[atm.density_dh2]],
+        },
+        &[h_ft],
+    );
+    let a_snd = S::lift(
+        &Jet::<1> {
+            v: atm.speed_of_sound,
+            g: [atm.speed_of_sound_dh],
+            h: [[atm.speed_of_sound_dh2]],
+        },
+        &[h_ft],
+    );
+    let vr = air_velocity(models.wind, env, &r, &v, h_ft)?;
+    let (one_vr, e1, e2, vrn) = wind_frame(&r, &vr)?;
+    let vu = speed_unit_ft_s();
+    let vr_ft = vrn * vu;
+    let mach = vr_ft / a_snd;
+    let aero = models.aero.coefficients(mach.value(), u.alpha.value())?;
+    let ca = S::lift(&aero.ca, &[mach, u.alpha]);
+    let cn = S::lift(&aero.cn, &[mach, u.alpha]);
+    let eng = models.engine.sample(
+        rho.value(),
+        vr_ft.value(),
+        mach.value(),
+        u.alpha.value(),
+        throttle,
+    )?;
+    let thrust = S::lift(&eng.thrust_lbf, &[rho, vr_ft, mach, u.alpha]);
+    let flow = S::lift(&eng.fuel_flow_slug_s, &[rho, vr_ft, mach, u.alpha]);
+    let qbar = rho * vr_ft * vr_ft * 0.5;
+    let w0 = env.scales.weight0_lb;
+    // Eqs. (3.27), (3.28), (3.30): forces in g's of the current weight.
+    let inv_w = S::cst(1.0) / (m * w0);
+    let sref = models.aero.reference_area_ft2();
+    let a_ax = qbar * ca * sref * inv_w;
+    let a_n = qbar * cn * sref * inv_w;
+    let a_t = thrust * inv_w;
+    let (b, n) = body_axes(&one_vr, &e1, &e2, u);
+    let g = S::cst(-1.0) / (rn * rn * rn);
+    let mut dx = [S::cst(0.0); 7];
+    for i in 0..3 {
+        dx[i] = v[i];
+        // Eq. (3.25).
+        dx[3 + i] = r[i] * g + b[i] * (a_t - a_ax) + n[i] * a_n;
+    }
+    // Eq. (3.26): m' = -(mdot / m0) in time units sqrt(R0/G0).
+    dx[6] = -(flow * (time_unit_s() / env.scales.mass0_slug()));
+    let aux = Aux {
+        altitude_ft: h_ft.value(),
+        relative_speed_ft_s: vr_ft.value(),
+        mach: mach.value(),
+        qbar_psf: qbar.value(),
+        thrust_lbf: thrust.value(),
+        density: atm.density,
+        speed_of_sound_ft_s: atm.speed_of_sound,
+    };
+    Ok((dx, aux))
+}
+
+/// One classical RK4 step of `dx/dt = f(t, x)` with step `h`.
+pub fn rk4_step<const N: usize, F>(
+    f: &mut F,
+    t: f64,
+    x: &[f64; N],
+    h: f64,
+) -> Result<[f64; N], Error>
+where
+    F: FnMut(f64, &[f64; N]) -> Result<[f64; N], Error>,
+{
+    let k1 = f(t, x)?;
+    let mut y = [0.0; N];
+    for i in 0..N {
+        y[i] = x[i] + 0.5 * h * k1[i];
+    }
+    let k2 = f(t + 0.5 * h, &y)?;
+    for i in 0..N {
+        y[i] = x[i] + 0.5 * h * k2[i];
+    }
+    let k3 = f(t + 0.5 * h, &y)?;
+    for i in 0..N {
+        y[i] = x[i] + h * k3[i];
+    }
+    let k4 = f(t + h, &y)?;
+    let mut out = [0.0; N];
+    for i in 0..N {
+        out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if !out[i].is_finite() {
+            return Err(Error::NonFinite { what: "RK4 state" });
+        }
+    }
+    Ok(out)
+}
+
+/// Integrates `dx/dt = f(t, x)` from `t0` over `steps` fixed RK4 steps of size `h`, calling
+/// `observe(t, x)` after every step (return `false` from it to stop early). Returns the final
+/// time and state.
+pub fn propagate<const N: usize, F, O>(
+    f: &mut F,
+    t0: f64,
+    x0: &[f64; N],
+    h: f64,
+    steps: usize,
+    observe: &mut O,
+) -> Result<(f64, [f64; N]), Error>
+where
+    F: FnMut(f64, &[f64; N]) -> Result<[f64; N], Error>,
+    O: FnMut(f64, &[f64; N]) -> bool,
+{
+    Error::finite("RK4 step", h)?;
+    let mut x = *x0;
+    let mut t = t0;
+    for k in 0..steps {
+        x = rk4_step(f, t, &x, h)?;
+        t = t0 + (k + 1) as f64 * h;
+        if !observe(t, &x) {
+            break;
+        }
+    }
+    Ok((t, x))
+}
+
+#[cfg(test)]
+#[path = "dynamics_tests.rs"]
+mod tests;

@@ -1,0 +1,341 @@
+//! The optimal control at one point: the global maximizer of the Hamiltonian over the allowed
+//! angle of attack, with the roll that puts the body axis in the plane of Pv and Vr
+//! (Eqs. 4.46-4.53).
+//!
+//! With the control written as (alpha, roll) about the relative velocity, H depends on the roll
+//! only through Pv . 1_s, so for any alpha the best roll is roll* = atan2(Pv.e2, Pv.e1) (1_s along
+//! the part of Pv normal to Vr) or roll* + pi (1_s away from it), whichever makes the normal
+//! component of thrust plus normal force point toward Pv. The search is therefore two 1-D
+//! searches in alpha, one per roll branch: a deterministic coarse scan of [alpha_min, alpha_max]
+//! and a safeguarded Newton/bisection refinement of dH/dalpha = 0 (Eq. 4.52), capped. The global
+//! maximizer of the two wins. This stays well defined where Pv is parallel to Vr (the roll is
+//! then immaterial and taken as `roll_hint`) and where alpha crosses zero (alpha is signed; no
+//! division by sin alpha as in Eq. 4.53).
+
+use super::OcpSettings;
+use crate::ad::{v3, Jet, Scalar};
+use crate::dynamics::{air_velocity, state_derivative, wind_frame, Control, Environment, Models};
+use crate::units::R0_FT;
+use crate::Error;
+use core::f64::consts::PI;
+
+/// The optimal control found at one point.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControlSolution {
+    /// Angle of attack (rad).
+    pub alpha: f64,
+    /// Roll about the relative velocity (rad), in (-pi, pi].
+    pub roll: f64,
+    /// The (regularized) Hamiltonian there.
+    pub h: f64,
+    /// -1: alpha on its lower bound, +1: on its upper bound, 0: interior.
+    pub bound: i8,
+    /// d2H/dalpha2 at the solution (negative at a regular interior maximum).
+    pub h_aa: f64,
+}
+
+/// Hamiltonian H = P . f(x, u) - (eps/2)(alpha - alpha_ref)^2 (Eq. 4.4 plus the regularization
+/// used by the cold start), generic over the scalar type.
+pub fn hamiltonian<S: Scalar>(
+    models: &Models<'_>,
+    env: &Environment,
+    settings: &OcpSettings,
+    x: &[S; 7],
+    p: &[f64; 7],
+    u: &Control<S>,
+) -> Result<(S, [S; 7]), Error> {
+    let (f, _) = state_derivative(models, env, x, u, settings.throttle)?;
+    let mut h = S::cst(0.0);
+    for i in 0..7 {
+        h = h + f[i] * p[i];
+    }
+    let da = u.alpha - settings.alpha_ref;
+    h = h - da * da * (0.5 * settings.eps_alpha);
+    if settings.eps_roll != 0.0 {
+        // Quadratic in the wrapped roll error: shift the reference by the right multiple of 2 pi.
+        let shift = u.roll.value() - settings.roll_ref - wrap(u.roll.value() - settings.roll_ref);
+        let dr = u.roll - (settings.roll_ref + shift);
+        h = h - dr * dr * (0.5 * settings.eps_roll);
+    }
+    Ok((h, f))
+}
+
+/// Wraps an angle to (-pi, pi].
+pub fn wrap(a: f64) -> f64 {
+    let mut a = a;
+    for _ in 0..4 {
+        if a > PI {
+            a -= 2.0 * PI;
+        } else if a <= -PI {
+            a += 2.0 * PI;
+        } else {
+            break;
+        }
+    }
+    a
+}
+
+/// The roll that points the lift-side normal along the part of Pv normal to Vr, or `hint` if
+/// Pv is (nearly) parallel to Vr.
+pub fn pv_roll(
+    models: &Models<'_>,
+    env: &Environment,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    hint: f64,
+) -> Result<f64, Error> {
+    let r = [x[0], x[1], x[2]];
+    let v = [x[3], x[4], x[5]];
+    let h_ft = (v3::norm(&r) - 1.0) * R0_FT;
+    let vr = air_velocity(models.wind, env, &r, &v, h_ft)?;
+    let (one_vr, e1, e2, _) = wind_frame(&r, &vr)?;
+    let pv = [p[3], p[4], p[5]];
+    let (c1, c2) = (v3::dot(&pv, &e1), v3::dot(&pv, &e2));
+    let perp = libm::sqrt(c1 * c1 + c2 * c2);
+    let pn = v3::norm(&pv);
+    let _ = one_vr;
+    if !(perp > 1e-10 * pn) {
+        return Ok(hint);
+    }
+    Ok(libm::atan2(c2, c1))
+}
+
+fn h_alpha(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    alpha: f64,
+    roll: f64,
+) -> Result<Jet<1>, Error> {
+    let xs: [Jet<1>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
+    let u = Control {
+        alpha: Jet::<1>::variable(alpha, 0),
+        roll: Jet::constant(roll),
+    };
+    Ok(hamiltonian(models, env, s, &xs, p, &u)?.0)
+}
+
+/// Best alpha on one roll branch: coarse scan plus safeguarded Newton on dH/dalpha.
+fn best_on_branch(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    roll: f64,
+) -> Result<ControlSolution, Error> {
+    let (lo, hi) = (s.alpha_min, s.alpha_max);
+    let n = s.alpha_scan_points.max(2);
+    let step = (hi - lo) / (n - 1) as f64;
+    let mut best_k = 0;
+    let mut best_h = f64::NEG_INFINITY;
+    for k in 0..n {
+        let a = if k + 1 == n { hi } else { lo + step * k as f64 };
+        let u = Control { alpha: a, roll };
+        let (h, _) = hamiltonian(models, env, s, x, p, &u)?;
+        if !h.is_finite() {
+            return Err(Error::NonFinite {
+                what: "Hamiltonian in the control search",
+            });
+        }
+        if h > best_h {
+            best_h = h;
+            best_k = k;
+        }
+    }
+    // Bracket the maximizer between the scan neighbours of the best point.
+    let a_best = if best_k + 1 == n {
+        hi
+    } else {
+        lo + step * best_k as f64
+    };
+    let mut a_lo = (a_best - step).max(lo);
+    let mut a_hi = (a_best + step).min(hi);
+    let mut a = a_best;
+    let mut j = h_alpha(models, env, s, x, p, a, roll)?;
+    // A maximum on a bound: the slope points out of the allowed range there.
+    if (best_k == 0 && j.g[0] <= 0.0) || (best_k + 1 == n && j.g[0] >= 0.0) {
+        return Ok(ControlSolution {
+            alpha: a,
+            roll,
+            h: j.v,
+            bound: if best_k == 0 { -1 } else { 1 },
+            h_aa: j.h[0][0],
+        });
+    }
+    let tol = 1e-12;
+    for _ in 0..s.alpha_refine_iterations {
+        let (g, hh) = (j.g[0], j.h[0][0]);
+        if g > 0.0 {
+            a_lo = a;
+        } else {
+            a_hi = a;
+        }
+        let mut next = if hh < 0.0 { a - g / hh } else { f64::NAN };
+        if !(next > a_lo && next < a_hi) {
+            next = 0.5 * (a_lo + a_hi);
+        }
+        let done = (next - a).abs() < tol || (a_hi - a_lo) < tol;
+        a = next;
+        j = h_alpha(models, env, s, x, p, a, roll)?;
+        if done {
+            break;
+        }
+    }
+    // Never return something worse than the scan found.
+    if j.v < best_h {
+        let jb = h_alpha(models, env, s, x, p, a_best, roll)?;
+        return Ok(ControlSolution {
+            alpha: a_best,
+            roll,
+            h: jb.v,
+            bound: 0,
+            h_aa: jb.h[0][0],
+        });
+    }
+    Ok(ControlSolution {
+        alpha: a,
+        roll,
+        h: j.v,
+        bound: 0,
+        h_aa: j.h[0][0],
+    })
+}
+
+fn h_jet2(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    alpha: f64,
+    roll: f64,
+) -> Result<Jet<2>, Error> {
+    let xs: [Jet<2>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
+    let u = Control {
+        alpha: Jet::<2>::variable(alpha, 0),
+        roll: Jet::<2>::variable(roll, 1),
+    };
+    Ok(hamiltonian(models, env, s, &xs, p, &u)?.0)
+}
+
+/// Joint ascent in (alpha, roll) from a branch's best point, for a regularized roll (with no
+/// roll regularization the branch roll is already optimal for every alpha). Monotone in H,
+/// projected on the alpha bounds, capped.
+fn polish_2d(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    start: ControlSolution,
+) -> Result<ControlSolution, Error> {
+    let (lo, hi) = (s.alpha_min, s.alpha_max);
+    let (mut a, mut r) = (start.alpha, start.roll);
+    let mut j = h_jet2(models, env, s, x, p, a, r)?;
+    let max_da = 2.0 * PI / 180.0;
+    for _ in 0..s.alpha_refine_iterations {
+        let (g, hm) = (j.g, j.h);
+        let on_lo = a <= lo + 1e-12 && g[0] <= 0.0;
+        let on_hi = a >= hi - 1e-12 && g[0] >= 0.0;
+        let det = hm[0][0] * hm[1][1] - hm[0][1] * hm[1][0];
+        let (mut da, mut dr) = if on_lo || on_hi {
+            (
+                0.0,
+                if hm[1][1] < 0.0 {
+                    -g[1] / hm[1][1]
+                } else {
+                    0.0
+                },
+            )
+        } else if hm[0][0] < 0.0 && det > 0.0 {
+            (
+                -(hm[1][1] * g[0] - hm[0][1] * g[1]) / det,
+                -(-hm[1][0] * g[0] + hm[0][0] * g[1]) / det,
+            )
+        } else {
+            // Not concave here: a short gradient step.
+            let gn = libm::sqrt(g[0] * g[0] + g[1] * g[1]);
+            if gn == 0.0 {
+                break;
+            }
+            (g[0] / gn * 0.01, g[1] / gn * 0.01)
+        };
+        if !(da.is_finite() && dr.is_finite()) {
+            break;
+        }
+        let big = (da.abs() / max_da).max(dr.abs() / 0.5);
+        if big > 1.0 {
+            da /= big;
+            dr /= big;
+        }
+        let mut accepted = false;
+        for _ in 0..20 {
+            let at = (a + da).clamp(lo, hi);
+            let rt = wrap(r + dr);
+            let jt = h_jet2(models, env, s, x, p, at, rt)?;
+            if jt.v >= j.v {
+                accepted = true;
+                let small = (at - a).abs() < 1e-13 && wrap(rt - r).abs() < 1e-13;
+                a = at;
+                r = rt;
+                j = jt;
+                if small {
+                    return Ok(finish(a, r, &j, lo, hi));
+                }
+                break;
+            }
+            da *= 0.5;
+            dr *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    Ok(finish(a, r, &j, lo, hi))
+}
+
+fn finish(a: f64, r: f64, j: &Jet<2>, lo: f64, hi: f64) -> ControlSolution {
+    let bound = if a <= lo + 1e-12 && j.g[0] <= 0.0 {
+        -1
+    } else if a >= hi - 1e-12 && j.g[0] >= 0.0 {
+        1
+    } else {
+        0
+    };
+    ControlSolution {
+        alpha: a,
+        roll: r,
+        h: j.v,
+        bound,
+        h_aa: j.h[0][0],
+    }
+}
+
+/// The global maximizer of H over alpha in [alpha_min, alpha_max] and the roll (both branches).
+pub fn optimal_control(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    roll_hint: f64,
+) -> Result<ControlSolution, Error> {
+    let roll = pv_roll(models, env, x, p, roll_hint)?;
+    let mut a = best_on_branch(models, env, s, x, p, roll)?;
+    let mut b = best_on_branch(models, env, s, x, p, wrap(roll + PI))?;
+    if s.eps_roll > 0.0 {
+        a = polish_2d(models, env, s, x, p, a)?;
+        b = polish_2d(models, env, s, x, p, b)?;
+    }
+    // Prefer the branch nearer the hint when the two are equal to rounding (planar symmetry).
+    let tie = (a.h - b.h).abs() <= 1e-13 * (1.0 + a.h.abs());
+    if tie {
+        let da = wrap(a.roll - roll_hint).abs();
+        let db = wrap(b.roll - roll_hint).abs();
+        return Ok(if da <= db { a } else { b });
+    }
+    Ok(if a.h >= b.h { a } else { b })
+}

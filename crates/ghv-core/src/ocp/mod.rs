@@ -1,0 +1,421 @@
+//! The fuel-optimal ascent as a two-point boundary-value problem (Ch. 4 and 6).
+//!
+//! Unknowns per node (N = [`NY`] = 19): state x = (r, V, m), costates P = (Pr, Pv, Pm), the final
+//! time tf and the four multipliers nu of the terminal conditions, the last five constant in
+//! time. Time is scaled to [0, 1], so free final time is solved inside the one Newton system.
+//! The transversality conditions keep nu as unknowns, P(tf) = -dphi/dx + (dPsi/dx)^T nu with
+//! phi = -m_f (so Pm(tf) = 1), instead of eliminating it by hand (Eqs. 4.61-4.63).
+//!
+//! The costate equations P' = -dH/dx (Eqs. 4.13-4.15) and every Jacobian come from second-order
+//! forward automatic differentiation of the equations of motion ([`crate::ad::Jet`]) with the
+//! control (alpha, roll) held fixed; the dependence of the optimal control on (x, P) enters the
+//! Newton Jacobian through the implicit-function theorem on dH/du = 0. Another vehicle or engine
+//! therefore needs no new derivation (Sec. 6.6).
+
+pub mod control;
+pub mod guess;
+pub mod solve;
+
+use crate::ad::{v3, Jet};
+use crate::dynamics::{state_derivative, Control, Environment, Models};
+use crate::Error;
+pub use control::{hamiltonian, optimal_control, ControlSolution};
+
+/// Unknowns per node: 7 states, 7 costates, tf, 4 multipliers.
+pub const NY: usize = 19;
+/// Index of the final time in a node vector.
+pub const I_TF: usize = 14;
+/// Index of the first multiplier nu_1 in a node vector.
+pub const I_NU: usize = 15;
+
+/// Terminal conditions, Eqs. (4.54)-(4.57): radius, inertial speed, inclination and inertial
+/// flight-path angle (nondimensional, radians).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// Final radius r_f* (R0).
+    pub radius: f64,
+    /// Final inertial speed V_f* (sqrt(R0 G0)).
+    pub speed: f64,
+    /// Final orbital inclination i* (rad).
+    pub inclination: f64,
+    /// Final inertial flight-path angle gamma_f* (rad).
+    pub flight_path: f64,
+}
+
+impl Target {
+    /// Linear blend `(1 - s) a + s b`, the path of a target continuation.
+    pub fn blend(a: &Target, b: &Target, s: f64) -> Target {
+        let l = |x: f64, y: f64| x + s * (y - x);
+        Target {
+            radius: l(a.radius, b.radius),
+            speed: l(a.speed, b.speed),
+            inclination: l(a.inclination, b.inclination),
+            flight_path: l(a.flight_path, b.flight_path),
+        }
+    }
+
+    /// The target that the state (r, V) meets exactly.
+    pub fn of_state(r: &[f64; 3], v: &[f64; 3]) -> Target {
+        Target {
+            radius: v3::norm(r),
+            speed: v3::norm(v),
+            inclination: crate::frames::inclination(r, v),
+            flight_path: crate::frames::flight_path_angle(r, v),
+        }
+    }
+
+    /// Terminal residuals Psi_1..Psi_4 as jets in (r, V).
+    pub fn psi(&self, r: &[Jet<6>; 3], v: &[Jet<6>; 3]) -> [Jet<6>; 4] {
+        let h = v3::cross(r, v);
+        let hn = v3::norm(&h);
+        [
+            (v3::dot(r, r) - self.radius * self.radius) * 0.5,
+            (v3::dot(v, v) - self.speed * self.speed) * 0.5,
+            h[2] - hn * libm::cos(self.inclination),
+            v3::dot(r, v) - self.radius * self.speed * libm::sin(self.flight_path),
+        ]
+    }
+}
+
+/// Settings of the optimal control problem (controls, regularization).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OcpSettings {
+    /// Lower bound of the angle of attack (rad); the model's envelope by default.
+    pub alpha_min: f64,
+    /// Upper bound of the angle of attack (rad); the model's envelope by default.
+    pub alpha_max: f64,
+    /// Throttle phi_t (the upper bound, 2, by default: the optimum per Sec. 7.1.1).
+    pub throttle: f64,
+    /// Regularization weight eps of -(eps/2)(alpha - alpha_ref)^2 added to H (0: none).
+    pub eps_alpha: f64,
+    /// Reference angle of attack of the regularization (rad).
+    pub alpha_ref: f64,
+    /// Regularization weight of -(eps/2) wrap(roll - roll_ref)^2 added to H (0: none).
+    pub eps_roll: f64,
+    /// Reference roll of the regularization (rad).
+    pub roll_ref: f64,
+    /// Points of the coarse alpha scan per roll branch.
+    pub alpha_scan_points: usize,
+    /// Cap on the Newton/bisection refinement of the optimal alpha.
+    pub alpha_refine_iterations: usize,
+    /// Free final time inside the Newton system (true) or a fixed final time (false).
+    pub free_final_time: bool,
+}
+
+impl Default for OcpSettings {
+    fn default() -> Self {
+        let d = core::f64::consts::PI / 180.0;
+        Self {
+            alpha_min: -3.0 * d,
+            alpha_max: 21.0 * d,
+            throttle: 2.0,
+            eps_alpha: 0.0,
+            alpha_ref: 4.0 * d,
+            eps_roll: 0.0,
+            roll_ref: 0.0,
+            alpha_scan_points: 13,
+            alpha_refine_iterations: 30,
+            free_final_time: true,
+        }
+    }
+}
+
+impl OcpSettings {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), Error> {
+        let d = core::f64::consts::PI / 180.0;
+        Error::in_range("alpha_min", self.alpha_min, -3.0 * d - 1e-12, 21.0 * d)?;
+        Error::in_range(
+            "alpha_max",
+            self.alpha_max,
+            self.alpha_min,
+            21.0 * d + 1e-12,
+        )?;
+        Error::in_range("throttle", self.throttle, 0.0, 2.0)?;
+        Error::in_range("eps_alpha", self.eps_alpha, 0.0, 1e6)?;
+        Error::finite("alpha_ref", self.alpha_ref)?;
+        Error::in_range("eps_roll", self.eps_roll, 0.0, 1e6)?;
+        Error::finite("roll_ref", self.roll_ref)?;
+        if self.alpha_scan_points < 2 || self.alpha_scan_points > 1000 {
+            return Err(Error::Invalid {
+                what: "alpha_scan_points must be 2..=1000",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Everything that defines one ascent problem (nondimensional).
+#[derive(Clone, Copy)]
+pub struct Ascent<'a> {
+    /// Models the plan uses.
+    pub models: Models<'a>,
+    /// Earth rotation and scales.
+    pub env: Environment,
+    /// Initial state (r, V, m).
+    pub x0: [f64; 7],
+    /// Terminal conditions.
+    pub target: Target,
+    /// Control bounds, regularization, final-time mode.
+    pub settings: OcpSettings,
+    /// Final time used when `settings.free_final_time` is false (nondimensional).
+    pub fixed_tf: f64,
+}
+
+/// Derivatives of the dynamics and the Hamiltonian at one point, for fixed control.
+#[derive(Debug, Clone, Copy)]
+pub struct PointDerivs {
+    /// f(x, u).
+    pub f: [f64; 7],
+    /// df/dx.
+    pub fx: [[f64; 7]; 7],
+    /// df/du.
+    pub fu: [[f64; 2]; 7],
+    /// H (regularized).
+    pub h: f64,
+    /// dH/dx.
+    pub hx: [f64; 7],
+    /// d2H/dx2.
+    pub hxx: [[f64; 7]; 7],
+    /// d2H/dx du.
+    pub hxu: [[f64; 2]; 7],
+    /// dH/du.
+    pub hu: [f64; 2],
+    /// d2H/du2.
+    pub huu: [[f64; 2]; 2],
+}
+
+/// Evaluates [`PointDerivs`] by a second-order jet in (x, alpha, roll).
+pub fn point_derivs(
+    a: &Ascent<'_>,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    u: &Control<f64>,
+) -> Result<PointDerivs, Error> {
+    let xs: [Jet<9>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+    let us = Control {
+        alpha: Jet::<9>::variable(u.alpha, 7),
+        roll: Jet::<9>::variable(u.roll, 8),
+    };
+    let (f, _) = state_derivative(&a.models, &a.env, &xs, &us, a.settings.throttle)?;
+    let mut d = PointDerivs {
+        f: [0.0; 7],
+        fx: [[0.0; 7]; 7],
+        fu: [[0.0; 2]; 7],
+        h: 0.0,
+        hx: [0.0; 7],
+        hxx: [[0.0; 7]; 7],
+        hxu: [[0.0; 2]; 7],
+        hu: [0.0; 2],
+        huu: [[0.0; 2]; 2],
+    };
+    for i in 0..7 {
+        let fi = &f[i];
+        if !fi.is_finite() {
+            return Err(Error::NonFinite {
+                what: "equations of motion",
+            });
+        }
+        d.f[i] = fi.v;
+        d.h += p[i] * fi.v;
+        for k in 0..7 {
+            d.fx[i][k] = fi.g[k];
+            d.hx[k] += p[i] * fi.g[k];
+            for l in 0..7 {
+                d.hxx[k][l] += p[i] * fi.h[k][l];
+            }
+            for l in 0..2 {
+                d.hxu[k][l] += p[i] * fi.h[k][7 + l];
+            }
+        }
+        for l in 0..2 {
+            d.fu[i][l] = fi.g[7 + l];
+            d.hu[l] += p[i] * fi.g[7 + l];
+            for q in 0..2 {
+                d.huu[l][q] += p[i] * fi.h[7 + l][7 + q];
+            }
+        }
+    }
+    let s = &a.settings;
+    let da = u.alpha - s.alpha_ref;
+    d.h -= 0.5 * s.eps_alpha * da * da;
+    d.hu[0] -= s.eps_alpha * da;
+    d.huu[0][0] -= s.eps_alpha;
+    let dr = control::wrap(u.roll - s.roll_ref);
+    d.h -= 0.5 * s.eps_roll * dr * dr;
+    d.hu[1] -= s.eps_roll * dr;
+    d.huu[1][1] -= s.eps_roll;
+    Ok(d)
+}
+
+/// Sensitivity du*/d(x, P) of the optimal control (implicit-function theorem on dH/du = 0 over
+/// the free control components; alpha on a bound is fixed). Rows: alpha, roll; columns x then P.
+pub fn control_sensitivity(d: &PointDerivs, sol: &ControlSolution) -> [[f64; 14]; 2] {
+    let mut out = [[0.0; 14]; 2];
+    // Right-hand sides: d(dH/du)/dx = hxu^T, d(dH/du)/dP = fu^T.
+    let rhs = |l: usize, c: usize| -> f64 {
+        if c < 7 {
+            d.hxu[c][l]
+        } else {
+            d.fu[c - 7][l]
+        }
+    };
+    let huu = d.huu;
+    let scale = 1.0 + huu[0][0].abs() + huu[1][1].abs();
+    if sol.bound == 0 {
+        let det = huu[0][0] * huu[1][1] - huu[0][1] * huu[1][0];
+        if det.abs() > 1e-12 * scale * scale && huu[0][0] < 0.0 {
+            for c in 0..14 {
+                let (b0, b1) = (rhs(0, c), rhs(1, c));
+                out[0][c] = -(huu[1][1] * b0 - huu[0][1] * b1) / det;
+                out[1][c] = -(-huu[1][0] * b0 + huu[0][0] * b1) / det;
+            }
+            return out;
+        }
+        // Roll immaterial (Pv along Vr): alpha alone.
+        if huu[0][0] < -1e-14 * scale {
+            for c in 0..14 {
+                out[0][c] = -rhs(0, c) / huu[0][0];
+            }
+        }
+        return out;
+    }
+    if huu[1][1].abs() > 1e-12 * scale {
+        for c in 0..14 {
+            out[1][c] = -rhs(1, c) / huu[1][1];
+        }
+    }
+    out
+}
+
+/// Splits a node vector into x and P.
+pub fn split(y: &[f64]) -> ([f64; 7], [f64; 7]) {
+    (
+        core::array::from_fn(|i| y[i]),
+        core::array::from_fn(|i| y[7 + i]),
+    )
+}
+
+/// Right-hand side of the scaled BVP, dy/dtau = tf * (f, -dH/dx, 0...), at a point with the
+/// optimal control `sol`; with `jac` the full 19x19 Jacobian too (row-major).
+pub fn rhs_at(
+    a: &Ascent<'_>,
+    y: &[f64; NY],
+    sol: &ControlSolution,
+    out: &mut [f64; NY],
+    jac: Option<&mut [[f64; NY]; NY]>,
+) -> Result<(), Error> {
+    let (x, p) = split(y);
+    let tf = y[I_TF];
+    let u = Control {
+        alpha: sol.alpha,
+        roll: sol.roll,
+    };
+    *out = [0.0; NY];
+    match jac {
+        None => {
+            let (f, _) = state_derivative(&a.models, &a.env, &x, &u, a.settings.throttle)?;
+            // -dH/dx at fixed control: a first-order jet suffices, but the 9-variable jet is
+            // shared with the Jacobian path; use a cheap 7-variable first-order pass here.
+            let xs: [Jet<7>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+            let us = Control {
+                alpha: Jet::<7>::constant(u.alpha),
+                roll: Jet::<7>::constant(u.roll),
+            };
+            let (fj, _) = state_derivative(&a.models, &a.env, &xs, &us, a.settings.throttle)?;
+            for i in 0..7 {
+                out[i] = tf * f[i];
+                let mut hx = 0.0;
+                for k in 0..7 {
+                    hx += p[k] * fj[k].g[i];
+                }
+                out[7 + i] = -tf * hx;
+            }
+        }
+        Some(j) => {
+            let d = point_derivs(a, &x, &p, &u)?;
+            let us = control_sensitivity(&d, sol);
+            *j = [[0.0; NY]; NY];
+            for i in 0..7 {
+                out[i] = tf * d.f[i];
+                out[7 + i] = -tf * d.hx[i];
+                for c in 0..14 {
+                    // d f_i / d y_c
+                    let mut fy = if c < 7 { d.fx[i][c] } else { 0.0 };
+                    fy += d.fu[i][0] * us[0][c] + d.fu[i][1] * us[1][c];
+                    j[i][c] = tf * fy;
+                    // d (-H_x_i) / d y_c
+                    let mut hy = if c < 7 { d.hxx[i][c] } else { d.fx[c - 7][i] };
+                    hy += d.hxu[i][0] * us[0][c] + d.hxu[i][1] * us[1][c];
+                    j[7 + i][c] = -tf * hy;
+                }
+                j[i][I_TF] = d.f[i];
+                j[7 + i][I_TF] = -d.hx[i];
+            }
+        }
+    }
+    for v in out.iter() {
+        if !v.is_finite() {
+            return Err(Error::NonFinite {
+                what: "BVP right-hand side",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Terminal residuals (12) and their Jacobian with respect to the final node: Psi (4),
+/// transversality for Pr, Pv (6) and Pm (1), and H(tf) = 0 (or tf = fixed_tf).
+pub fn right_bc(
+    a: &Ascent<'_>,
+    y: &[f64; NY],
+    sol: &ControlSolution,
+    res: &mut [f64; 12],
+    jac: &mut [[f64; NY]; 12],
+) -> Result<(), Error> {
+    let r: [Jet<6>; 3] = core::array::from_fn(|i| Jet::variable(y[i], i));
+    let v: [Jet<6>; 3] = core::array::from_fn(|i| Jet::variable(y[3 + i], 3 + i));
+    let psi = a.target.psi(&r, &v);
+    *jac = [[0.0; NY]; 12];
+    for i in 0..4 {
+        res[i] = psi[i].v;
+        for k in 0..6 {
+            jac[i][k] = psi[i].g[k];
+        }
+    }
+    // P_j - sum_i nu_i dPsi_i/dx_j = 0 for j over (r, V); Pm - 1 = 0.
+    for jx in 0..6 {
+        let row = 4 + jx;
+        let mut s = y[7 + jx];
+        jac[row][7 + jx] = 1.0;
+        for i in 0..4 {
+            let nu = y[I_NU + i];
+            s -= nu * psi[i].g[jx];
+            jac[row][I_NU + i] = -psi[i].g[jx];
+            for k in 0..6 {
+                jac[row][k] -= nu * psi[i].h[jx][k];
+            }
+        }
+        res[row] = s;
+    }
+    res[10] = y[13] - 1.0;
+    jac[10][13] = 1.0;
+    if a.settings.free_final_time {
+        // Eq. (4.12): H(tf) = 0; by the envelope theorem dH*/dy = dH/dy at fixed control.
+        let (x, p) = split(y);
+        let u = Control {
+            alpha: sol.alpha,
+            roll: sol.roll,
+        };
+        let d = point_derivs(a, &x, &p, &u)?;
+        res[11] = d.h;
+        for k in 0..7 {
+            jac[11][k] = d.hx[k];
+            jac[11][7 + k] = d.f[k];
+        }
+    } else {
+        res[11] = y[I_TF] - a.fixed_tf;
+        jac[11][I_TF] = 1.0;
+    }
+    Ok(())
+}

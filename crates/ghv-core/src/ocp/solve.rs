@@ -1,0 +1,423 @@
+//! Solving the ascent: the BVP problem, the caller-owned workspace, warm solves, the
+//! continuation driver and the cold start.
+
+use super::control::{optimal_control, ControlSolution};
+use super::guess::{fit_costates, fly_constant_control};
+use super::{rhs_at, right_bc, split, Ascent, OcpSettings, Target, NY};
+use crate::bvp::{BvpProblem, BvpReport, BvpSettings, BvpStatus, BvpWorkspace};
+use crate::dynamics::{Control, Environment, Models};
+use crate::frames;
+use crate::Error;
+use nalgebra::{SMatrix, SVector};
+
+/// A node vector of the ascent BVP.
+pub type Node = SVector<f64, NY>;
+
+/// The ascent as a [`BvpProblem`]: the optimal control is found at every midpoint (and at the
+/// final node) by [`optimal_control`] and cached in `controls` for output and as the roll hint.
+pub struct AscentProblem<'a, 'c> {
+    /// The problem data.
+    pub ascent: Ascent<'a>,
+    /// Per-interval optimal controls (M entries) and the final node's (entry M).
+    pub controls: &'c mut [ControlSolution],
+}
+
+impl AscentProblem<'_, '_> {
+    fn control_at(&mut self, k: usize, y: &[f64; NY]) -> Result<ControlSolution, Error> {
+        let (x, p) = split(y);
+        let hint = self.controls.get(k).map(|c| c.roll).unwrap_or(0.0);
+        let sol = optimal_control(
+            &self.ascent.models,
+            &self.ascent.env,
+            &self.ascent.settings,
+            &x,
+            &p,
+            hint,
+        )?;
+        if let Some(c) = self.controls.get_mut(k) {
+            *c = sol;
+        }
+        Ok(sol)
+    }
+}
+
+fn arr(y: &Node) -> [f64; NY] {
+    core::array::from_fn(|i| y[i])
+}
+
+impl BvpProblem<NY> for AscentProblem<'_, '_> {
+    fn n_left(&self) -> usize {
+        7
+    }
+
+    fn rhs(&mut self, k: usize, _t: f64, y: &Node, f: &mut Node) -> Result<(), Error> {
+        let ya = arr(y);
+        let sol = self.control_at(k, &ya)?;
+        let mut out = [0.0; NY];
+        rhs_at(&self.ascent, &ya, &sol, &mut out, None)?;
+        *f = Node::from_column_slice(&out);
+        Ok(())
+    }
+
+    fn rhs_jacobian(
+        &mut self,
+        k: usize,
+        _t: f64,
+        y: &Node,
+        f: &mut Node,
+        j: &mut SMatrix<f64, NY, NY>,
+    ) -> Result<(), Error> {
+        let ya = arr(y);
+        let sol = self.control_at(k, &ya)?;
+        let mut out = [0.0; NY];
+        let mut jac = [[0.0; NY]; NY];
+        rhs_at(&self.ascent, &ya, &sol, &mut out, Some(&mut jac))?;
+        *f = Node::from_column_slice(&out);
+        for r in 0..NY {
+            for c in 0..NY {
+                j[(r, c)] = jac[r][c];
+            }
+        }
+        Ok(())
+    }
+
+    fn left(&mut self, y0: &Node, r: &mut Node, j: &mut SMatrix<f64, NY, NY>) -> Result<(), Error> {
+        for i in 0..7 {
+            r[i] = y0[i] - self.ascent.x0[i];
+            j[(i, i)] = 1.0;
+        }
+        Ok(())
+    }
+
+    fn right(
+        &mut self,
+        yf: &Node,
+        r: &mut Node,
+        j: &mut SMatrix<f64, NY, NY>,
+    ) -> Result<(), Error> {
+        let ya = arr(yf);
+        let m = self.controls.len().saturating_sub(1);
+        let sol = self.control_at(m, &ya)?;
+        let mut res = [0.0; 12];
+        let mut jac = [[0.0; NY]; 12];
+        right_bc(&self.ascent, &ya, &sol, &mut res, &mut jac)?;
+        for i in 0..12 {
+            r[i] = res[i];
+            for c in 0..NY {
+                j[(i, c)] = jac[i][c];
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Newton settings used for the ascent (nondimensional unknowns are all O(1) or smaller).
+pub fn default_bvp_settings() -> BvpSettings<NY> {
+    BvpSettings {
+        max_iterations: 30,
+        max_halvings: 12,
+        tol_residual: 1e-9,
+        tol_step: 1e-7,
+        ..BvpSettings::default()
+    }
+}
+
+/// Caller-owned storage for ascent solves with up to `CAP - 1` grid intervals.
+///
+/// # Memory
+/// The BVP workspace ([`BvpWorkspace::MEMORY_BYTES`]) plus three node arrays and one control
+/// array of `CAP` entries: about `8 CAP (4*19^2 + 5*19) + 3 * 152 CAP + 40 CAP` bytes,
+/// 5.5 MB for `CAP = 401`. Build it once with [`AscentWorkspace::new_boxed`] (std) or in a static.
+pub struct AscentWorkspace<const CAP: usize> {
+    /// The finite-difference system.
+    pub bvp: BvpWorkspace<NY, CAP>,
+    /// Current nodes (the solution after a successful solve).
+    pub nodes: [Node; CAP],
+    /// Optimal controls of the current nodes: M intervals then the final node.
+    pub controls: [ControlSolution; CAP],
+    /// Last two accepted continuation solutions (secant predictor).
+    prev: [[Node; CAP]; 2],
+    /// Grid intervals M in use.
+    pub m: usize,
+}
+
+/// What a continuation reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContinuationReport {
+    /// Converged at the end of the path.
+    pub converged: bool,
+    /// Homotopy parameter of the last converged solution (1 at the end).
+    pub reached: f64,
+    /// Steps accepted.
+    pub steps: usize,
+    /// Steps rejected (step halved).
+    pub failures: usize,
+    /// Newton iterations over all solves.
+    pub newton_iterations: usize,
+    /// The last Newton report.
+    pub last: BvpReport,
+}
+
+/// Step control of a continuation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContinuationSettings {
+    /// First step in s.
+    pub first_step: f64,
+    /// Smallest step before giving up.
+    pub min_step: f64,
+    /// Largest step.
+    pub max_step: f64,
+    /// Cap on accepted plus rejected steps.
+    pub max_steps: usize,
+    /// Double the step after a solve that took at most this many iterations.
+    pub easy_iterations: usize,
+    /// Newton settings of each step.
+    pub newton: BvpSettings<NY>,
+}
+
+impl Default for ContinuationSettings {
+    fn default() -> Self {
+        Self {
+            first_step: 0.05,
+            min_step: 1e-4,
+            max_step: 0.5,
+            max_steps: 120,
+            easy_iterations: 4,
+            newton: BvpSettings {
+                max_iterations: 15,
+                ..default_bvp_settings()
+            },
+        }
+    }
+}
+
+impl<const CAP: usize> AscentWorkspace<CAP> {
+    /// A zeroed workspace on the heap.
+    #[cfg(feature = "std")]
+    pub fn new_boxed() -> std::boxed::Box<Self> {
+        let layout = std::alloc::Layout::new::<Self>();
+        // SAFETY: all fields are plain f64/usize/i8 data (nalgebra static matrices, arrays, the
+        // BVP workspace whose all-zero pattern is its `new()`), so zero bytes are a valid value.
+        unsafe {
+            let p = std::alloc::alloc_zeroed(layout) as *mut Self;
+            if p.is_null() {
+                std::alloc::handle_alloc_error(layout);
+            }
+            std::boxed::Box::from_raw(p)
+        }
+    }
+
+    /// The nodes in use.
+    pub fn solution(&self) -> &[Node] {
+        &self.nodes[..=self.m]
+    }
+
+    /// Newton solve of `ascent` from the current nodes (a warm start).
+    pub fn solve(
+        &mut self,
+        ascent: &Ascent<'_>,
+        settings: &BvpSettings<NY>,
+    ) -> Result<BvpReport, Error> {
+        ascent.settings.validate()?;
+        let m = self.m;
+        if m == 0 || m >= CAP {
+            return Err(Error::Capacity {
+                what: "ascent grid intervals",
+                needed: m,
+                capacity: CAP - 1,
+            });
+        }
+        let mut prob = AscentProblem {
+            ascent: *ascent,
+            controls: &mut self.controls[..=m],
+        };
+        self.bvp
+            .solve(&mut prob, 0.0, 1.0, &mut self.nodes[..=m], settings)
+    }
+
+    /// Follows the path `path(s)`, s from 0 to 1, from a solution of `path(0)` in the nodes,
+    /// with adaptive steps (halve on failure, double after easy solves) and a secant predictor.
+    pub fn continuation<'m, F, L>(
+        &mut self,
+        mut path: F,
+        cs: &ContinuationSettings,
+        mut log: L,
+    ) -> Result<ContinuationReport, Error>
+    where
+        F: FnMut(f64) -> Ascent<'m>,
+        L: FnMut(f64, &BvpReport, &[Node]),
+    {
+        let m = self.m;
+        let mut rep = ContinuationReport {
+            converged: false,
+            reached: 0.0,
+            steps: 0,
+            failures: 0,
+            newton_iterations: 0,
+            last: BvpReport::new(BvpStatus::Converged),
+        };
+        let mut s = 0.0;
+        let mut ds = cs.first_step;
+        let mut s_prev = f64::NAN; // parameter of prev[1] (the solution before the current)
+        self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
+        for _ in 0..cs.max_steps {
+            let s_next = (s + ds).min(1.0);
+            // Predictor: secant through the last two solutions, else the current one.
+            if s_prev.is_finite() {
+                let w = (s_next - s) / (s - s_prev);
+                for k in 0..=m {
+                    self.nodes[k] = self.prev[0][k] + (self.prev[0][k] - self.prev[1][k]) * w;
+                }
+            } else {
+                self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
+            }
+            let a = path(s_next);
+            let r = self.solve(&a, &cs.newton)?;
+            rep.newton_iterations += r.iterations;
+            rep.last = r;
+            log(s_next, &r, &self.nodes[..=m]);
+            if r.converged() {
+                rep.steps += 1;
+                let (a, b) = self.prev.split_at_mut(1);
+                b[0][..=m].copy_from_slice(&a[0][..=m]);
+                self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
+                s_prev = s;
+                s = s_next;
+                rep.reached = s;
+                if s >= 1.0 {
+                    rep.converged = true;
+                    return Ok(rep);
+                }
+                if r.iterations <= cs.easy_iterations {
+                    ds = (2.0 * ds).min(cs.max_step);
+                }
+            } else {
+                rep.failures += 1;
+                ds *= 0.5;
+                if ds < cs.min_step {
+                    break;
+                }
+            }
+        }
+        // Leave the last converged solution in the nodes.
+        self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
+        Ok(rep)
+    }
+}
+
+/// The scenario parameters a continuation moves between (nondimensional, radians).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// Initial altitude (R0).
+    pub altitude: f64,
+    /// Initial inertial speed.
+    pub speed: f64,
+    /// Initial inertial flight-path angle.
+    pub flight_path: f64,
+    /// Initial inertial heading from north.
+    pub heading: f64,
+    /// Initial geocentric latitude.
+    pub latitude: f64,
+    /// Initial longitude.
+    pub longitude: f64,
+    /// Initial mass (fraction of the reference mass).
+    pub mass: f64,
+    /// Terminal conditions.
+    pub target: Target,
+    /// Earth rotation rate (nondimensional).
+    pub omega: f64,
+    /// Alpha regularization weight.
+    pub eps_alpha: f64,
+    /// Alpha bounds.
+    pub alpha_min: f64,
+    /// Alpha bounds.
+    pub alpha_max: f64,
+}
+
+impl Params {
+    /// Linear blend `(1 - s) a + s b` of every parameter.
+    pub fn blend(a: &Params, b: &Params, s: f64) -> Params {
+        let l = |x: f64, y: f64| x + s * (y - x);
+        Params {
+            altitude: l(a.altitude, b.altitude),
+            speed: l(a.speed, b.speed),
+            flight_path: l(a.flight_path, b.flight_path),
+            heading: l(a.heading, b.heading),
+            latitude: l(a.latitude, b.latitude),
+            longitude: l(a.longitude, b.longitude),
+            mass: l(a.mass, b.mass),
+            target: Target::blend(&a.target, &b.target, s),
+            omega: l(a.omega, b.omega),
+            eps_alpha: l(a.eps_alpha, b.eps_alpha),
+            alpha_min: l(a.alpha_min, b.alpha_min),
+            alpha_max: l(a.alpha_max, b.alpha_max),
+        }
+    }
+
+    /// The initial state (r, V, m).
+    pub fn initial_state(&self) -> Result<[f64; 7], Error> {
+        let r = frames::position(1.0 + self.altitude, self.latitude, self.longitude);
+        let v = frames::velocity(&r, self.speed, self.flight_path, self.heading)?;
+        Ok([r[0], r[1], r[2], v[0], v[1], v[2], self.mass])
+    }
+
+    /// The ascent problem these parameters define.
+    pub fn ascent<'a>(
+        &self,
+        models: Models<'a>,
+        scales: crate::units::Scales,
+        base: &OcpSettings,
+    ) -> Result<Ascent<'a>, Error> {
+        Ok(Ascent {
+            models,
+            env: Environment {
+                scales,
+                omega: self.omega,
+            },
+            x0: self.initial_state()?,
+            target: self.target,
+            settings: OcpSettings {
+                eps_alpha: self.eps_alpha,
+                alpha_min: self.alpha_min,
+                alpha_max: self.alpha_max,
+                ..*base
+            },
+            fixed_tf: 0.0,
+        })
+    }
+}
+
+/// Fills the workspace with the regularized solution of a short constant-alpha flight from the
+/// initial state of `a` (its end point as the target), method notes Sec. 4 steps 1-3. Returns the
+/// flown target.
+pub fn seed_flight<const CAP: usize>(
+    ws: &mut AscentWorkspace<CAP>,
+    a: &Ascent<'_>,
+    m: usize,
+    alpha: f64,
+    duration: f64,
+) -> Result<(Target, BvpReport), Error> {
+    if m == 0 || m >= CAP {
+        return Err(Error::Capacity {
+            what: "ascent grid intervals",
+            needed: m,
+            capacity: CAP - 1,
+        });
+    }
+    ws.m = m;
+    let u = Control { alpha, roll: 0.0 };
+    let flown = fly_constant_control(a, u, duration, &mut ws.nodes[..=m])?;
+    let mut seeded = *a;
+    seeded.target = flown;
+    seeded.settings.alpha_ref = alpha;
+    let controls = [u; CAP];
+    fit_costates(&seeded, &controls[..=m], &mut ws.nodes[..=m])?;
+    for c in ws.controls[..=m].iter_mut() {
+        *c = ControlSolution {
+            alpha,
+            ..ControlSolution::default()
+        };
+    }
+    let rep = ws.solve(&seeded, &default_bvp_settings())?;
+    Ok((flown, rep))
+}
