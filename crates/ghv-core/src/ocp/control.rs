@@ -339,3 +339,27 @@ pub fn optimal_control(
     }
     Ok(if a.h >= b.h { a } else { b })
 }
+
+/// The local maximum of H reached by monotone ascent in (alpha, roll) from `start` (the roll
+/// moved first to the nearer optimal-roll branch when the roll is not regularized).
+pub fn local_control(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    start: &ControlSolution,
+) -> Result<ControlSolution, Error> {
+    let mut from = *start;
+    from.alpha = from.alpha.clamp(s.alpha_min, s.alpha_max);
+    if s.eps_roll == 0.0 {
+        let r = pv_roll(models, env, x, p, start.roll)?;
+        let flip = wrap(r + PI);
+        from.roll = if wrap(r - start.roll).abs() <= wrap(flip - start.roll).abs() {
+            r
+        } else {
+            flip
+        };
+    }
+    polish_2d(models, env, s, x, p, from)
+}

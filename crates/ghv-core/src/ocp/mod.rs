@@ -19,7 +19,7 @@ pub mod solve;
 use crate::ad::{v3, Jet};
 use crate::dynamics::{state_derivative, Control, Environment, Models};
 use crate::Error;
-pub use control::{hamiltonian, optimal_control, ControlSolution};
+pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
 
 /// Unknowns per node: 7 states, 7 costates, tf, 4 multipliers.
 pub const NY: usize = 19;
@@ -77,6 +77,16 @@ impl Target {
     }
 }
 
+/// How the optimal control is found at each point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControlSearch {
+    /// The global maximizer of H over the allowed range (deterministic scan plus refinement).
+    Global,
+    /// The local maximum reached by ascent from a reference control (the previous solution's):
+    /// smooth along a continuation path even where another maximum overtakes it.
+    Local,
+}
+
 /// Settings of the optimal control problem (controls, regularization).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OcpSettings {
@@ -100,6 +110,8 @@ pub struct OcpSettings {
     pub alpha_refine_iterations: usize,
     /// Free final time inside the Newton system (true) or a fixed final time (false).
     pub free_final_time: bool,
+    /// Global or local control search.
+    pub control_search: ControlSearch,
 }
 
 impl Default for OcpSettings {
@@ -116,6 +128,7 @@ impl Default for OcpSettings {
             alpha_scan_points: 13,
             alpha_refine_iterations: 30,
             free_final_time: true,
+            control_search: ControlSearch::Global,
         }
     }
 }

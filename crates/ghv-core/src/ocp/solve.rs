@@ -1,9 +1,9 @@
 //! Solving the ascent: the BVP problem, the caller-owned workspace, warm solves, the
 //! continuation driver and the cold start.
 
-use super::control::{optimal_control, ControlSolution};
+use super::control::{local_control, optimal_control, ControlSolution};
 use super::guess::{fit_costates, fly_constant_control};
-use super::{rhs_at, right_bc, split, Ascent, OcpSettings, Target, NY};
+use super::{rhs_at, right_bc, split, Ascent, ControlSearch, OcpSettings, Target, NY};
 use crate::bvp::{BvpProblem, BvpReport, BvpSettings, BvpStatus, BvpWorkspace};
 use crate::dynamics::{Control, Environment, Models};
 use crate::frames;
@@ -20,20 +20,23 @@ pub struct AscentProblem<'a, 'c> {
     pub ascent: Ascent<'a>,
     /// Per-interval optimal controls (M entries) and the final node's (entry M).
     pub controls: &'c mut [ControlSolution],
+    /// Reference controls the local search starts from (same layout), fixed during a solve.
+    pub reference: &'c [ControlSolution],
 }
 
 impl AscentProblem<'_, '_> {
     fn control_at(&mut self, k: usize, y: &[f64; NY]) -> Result<ControlSolution, Error> {
         let (x, p) = split(y);
-        let hint = self.controls.get(k).map(|c| c.roll).unwrap_or(0.0);
-        let sol = optimal_control(
-            &self.ascent.models,
-            &self.ascent.env,
-            &self.ascent.settings,
-            &x,
-            &p,
-            hint,
-        )?;
+        let a = &self.ascent;
+        let reference = self.reference.get(k).copied().unwrap_or_default();
+        let sol = match a.settings.control_search {
+            ControlSearch::Global => {
+                optimal_control(&a.models, &a.env, &a.settings, &x, &p, reference.roll)?
+            }
+            ControlSearch::Local => {
+                local_control(&a.models, &a.env, &a.settings, &x, &p, &reference)?
+            }
+        };
         if let Some(c) = self.controls.get_mut(k) {
             *c = sol;
         }
@@ -135,6 +138,8 @@ pub struct AscentWorkspace<const CAP: usize> {
     pub nodes: [Node; CAP],
     /// Optimal controls of the current nodes: M intervals then the final node.
     pub controls: [ControlSolution; CAP],
+    /// Reference controls of the local control search (the last accepted solution's).
+    pub reference: [ControlSolution; CAP],
     /// Last two accepted continuation solutions (secant predictor).
     prev: [[Node; CAP]; 2],
     /// Grid intervals M in use.
@@ -171,6 +176,10 @@ pub struct ContinuationSettings {
     pub max_steps: usize,
     /// Double the step after a solve that took at most this many iterations.
     pub easy_iterations: usize,
+    /// After this many consecutive failures, try one leap of four times the last good step:
+    /// a switch of the optimal control between two maxima of H is a jump that small steps
+    /// cannot cross but a larger one can step over.
+    pub leap_after: usize,
     /// Newton settings of each step.
     pub newton: BvpSettings<NY>,
 }
@@ -181,8 +190,9 @@ impl Default for ContinuationSettings {
             first_step: 0.05,
             min_step: 1e-4,
             max_step: 0.5,
-            max_steps: 120,
-            easy_iterations: 4,
+            max_steps: 60,
+            easy_iterations: 8,
+            leap_after: 3,
             newton: BvpSettings {
                 max_iterations: 15,
                 ..default_bvp_settings()
@@ -230,6 +240,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let mut prob = AscentProblem {
             ascent: *ascent,
             controls: &mut self.controls[..=m],
+            reference: &self.reference[..=m],
         };
         self.bvp
             .solve(&mut prob, 0.0, 1.0, &mut self.nodes[..=m], settings)
@@ -244,7 +255,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         mut log: L,
     ) -> Result<ContinuationReport, Error>
     where
-        F: FnMut(f64) -> Ascent<'m>,
+        F: FnMut(f64) -> Result<Ascent<'m>, Error>,
         L: FnMut(f64, &BvpReport, &[Node]),
     {
         let m = self.m;
@@ -259,6 +270,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let mut s = 0.0;
         let mut ds = cs.first_step;
         let mut s_prev = f64::NAN; // parameter of prev[1] (the solution before the current)
+        let mut ds_good = ds;
+        let mut fails_in_row = 0;
+        let mut leaped = false;
         self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
         for _ in 0..cs.max_steps {
             let s_next = (s + ds).min(1.0);
@@ -271,7 +285,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             } else {
                 self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
             }
-            let a = path(s_next);
+            let a = path(s_next)?;
             let r = self.solve(&a, &cs.newton)?;
             rep.newton_iterations += r.iterations;
             rep.last = r;
@@ -280,6 +294,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                 rep.steps += 1;
                 let (a, b) = self.prev.split_at_mut(1);
                 b[0][..=m].copy_from_slice(&a[0][..=m]);
+                self.reference[..=m].copy_from_slice(&self.controls[..=m]);
                 self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
                 s_prev = s;
                 s = s_next;
@@ -288,12 +303,21 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                     rep.converged = true;
                     return Ok(rep);
                 }
+                ds_good = ds;
+                fails_in_row = 0;
+                leaped = false;
                 if r.iterations <= cs.easy_iterations {
                     ds = (2.0 * ds).min(cs.max_step);
                 }
             } else {
                 rep.failures += 1;
-                ds *= 0.5;
+                fails_in_row += 1;
+                if fails_in_row == cs.leap_after && !leaped {
+                    leaped = true;
+                    ds = (4.0 * ds_good).min(cs.max_step.max(ds_good));
+                } else {
+                    ds *= 0.5;
+                }
                 if ds < cs.min_step {
                     break;
                 }
@@ -418,6 +442,160 @@ pub fn seed_flight<const CAP: usize>(
             ..ControlSolution::default()
         };
     }
+    ws.reference[..=m].copy_from_slice(&ws.controls[..=m]);
     let rep = ws.solve(&seeded, &default_bvp_settings())?;
+    if rep.converged() {
+        ws.reference[..=m].copy_from_slice(&ws.controls[..=m]);
+    }
     Ok((flown, rep))
+}
+
+/// What a cold start reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColdStartReport {
+    /// The goal problem converged.
+    pub converged: bool,
+    /// Name of the link that failed (or "" when converged).
+    pub failed_link: &'static str,
+    /// Links completed (of [`COLD_START_LINKS`]).
+    pub links_done: usize,
+    /// How far the failed link got (homotopy parameter in [0, 1]).
+    pub reached: f64,
+    /// Continuation steps accepted over all links.
+    pub steps: usize,
+    /// Newton iterations over all solves, seed included.
+    pub newton_iterations: usize,
+    /// The last Newton report.
+    pub last: BvpReport,
+}
+
+/// The links of the cold-start chain, in order.
+pub const COLD_START_LINKS: [&str; 7] = [
+    "seed",
+    "target",
+    "regularization",
+    "earth rotation",
+    "initial state",
+    "roll regularization",
+    "alpha bounds",
+];
+
+/// Initial altitude of the cold start's planar seed (ft): from here the constant-alpha seed
+/// flight climbs; from 85,000 ft it ends descending and the target continuation fails
+/// (method notes Sec. 5).
+pub const SEED_ALTITUDE_FT: f64 = 76_000.0;
+
+/// Solves `goal` from nothing but its parameters, by a chain of continuations (method notes
+/// Secs. 4-5): a planar, non-rotating, regularized seed from a 20 s constant-alpha flight at
+/// 4 deg starting at [`SEED_ALTITUDE_FT`]; the target moved from that flight's end point to the
+/// goal's; the regularization removed (roll kept at 0.05: the planar extremal is a saddle in
+/// roll); Earth rotation turned on (it picks the roll branch); the initial state moved to the
+/// goal's; the roll regularization removed; the alpha bounds narrowed to the goal's. Each link
+/// is the same mechanism: [`AscentWorkspace::continuation`] on a linear blend of [`Params`].
+#[allow(clippy::too_many_arguments)]
+pub fn cold_start<const CAP: usize, L>(
+    ws: &mut AscentWorkspace<CAP>,
+    models: Models<'_>,
+    scales: crate::units::Scales,
+    base: &OcpSettings,
+    goal: &Params,
+    m: usize,
+    cs: &ContinuationSettings,
+    mut log: L,
+) -> Result<ColdStartReport, Error>
+where
+    L: FnMut(&'static str, f64, &BvpReport),
+{
+    let d = core::f64::consts::PI / 180.0;
+    let mut rep = ColdStartReport {
+        converged: false,
+        failed_link: COLD_START_LINKS[0],
+        links_done: 0,
+        reached: 0.0,
+        steps: 0,
+        newton_iterations: 0,
+        last: BvpReport::new(BvpStatus::MaxIterations),
+    };
+    let mut p = *goal;
+    p.altitude = SEED_ALTITUDE_FT / crate::units::R0_FT;
+    p.omega = 0.0;
+    p.eps_alpha = 30.0;
+    p.alpha_min = -3.0 * d;
+    p.alpha_max = 21.0 * d;
+    let eps_roll_hold = 0.05;
+    let mut base = *base;
+    base.eps_roll = 30.0;
+    let a0 = p.ascent(models, scales, &base)?;
+    let (flown, seed) = seed_flight(ws, &a0, m, 4.0 * d, scales.time(20.0))?;
+    rep.newton_iterations += seed.iterations;
+    rep.last = seed;
+    log(COLD_START_LINKS[0], 1.0, &seed);
+    if !seed.converged() {
+        return Ok(rep);
+    }
+    rep.links_done = 1;
+    // Each link: (name, from, to, eps_roll from, eps_roll to).
+    let mut from = p;
+    from.target = flown;
+    let mut links: [(&'static str, Params, Params, f64, f64); 6] =
+        [(COLD_START_LINKS[1], from, p, 30.0, 30.0); 6];
+    let mut q = p;
+    q.eps_alpha = 0.0;
+    links[1] = (COLD_START_LINKS[2], p, q, 30.0, eps_roll_hold);
+    let mut r = q;
+    r.omega = goal.omega;
+    links[2] = (COLD_START_LINKS[3], q, r, eps_roll_hold, eps_roll_hold);
+    let mut t = *goal;
+    t.eps_alpha = 0.0;
+    t.alpha_min = r.alpha_min;
+    t.alpha_max = r.alpha_max;
+    links[3] = (COLD_START_LINKS[4], r, t, eps_roll_hold, eps_roll_hold);
+    links[4] = (
+        COLD_START_LINKS[5],
+        t,
+        t,
+        eps_roll_hold,
+        goal_eps_roll(goal),
+    );
+    let mut g = *goal;
+    g.eps_alpha = 0.0;
+    links[5] = (
+        COLD_START_LINKS[6],
+        t,
+        g,
+        goal_eps_roll(goal),
+        goal_eps_roll(goal),
+    );
+    for (i, (name, a, b, ra, rb)) in links.iter().enumerate() {
+        rep.failed_link = name;
+        if a == b && ra == rb {
+            rep.links_done = i + 2;
+            continue;
+        }
+        let c = ws.continuation(
+            |s| {
+                let mut bs = base;
+                bs.eps_roll = ra + s * (rb - ra);
+                Params::blend(a, b, s).ascent(models, scales, &bs)
+            },
+            cs,
+            |s, r, _| log(name, s, r),
+        )?;
+        rep.steps += c.steps;
+        rep.newton_iterations += c.newton_iterations;
+        rep.last = c.last;
+        rep.reached = c.reached;
+        if !c.converged {
+            return Ok(rep);
+        }
+        rep.links_done = i + 2;
+    }
+    rep.converged = true;
+    rep.failed_link = "";
+    rep.reached = 1.0;
+    Ok(rep)
+}
+
+fn goal_eps_roll(_goal: &Params) -> f64 {
+    0.0
 }
