@@ -174,6 +174,8 @@ pub fn state_derivative<S: Scalar>(
     let r = [x[0], x[1], x[2]];
     let v = [x[3], x[4], x[5]];
     let m = x[6];
+    Error::finite("mass", m.value())?;
+    Error::finite("roll", u.roll.value())?;
     if !(m.value() > 0.0) {
         return Err(Error::Invalid {
             what: "mass is not positive",
