@@ -1,6 +1,191 @@
-//! The `ghv` command line (being built: see the issues).
+//! The `ghv` command line.
+//!
+//! ```text
+//! ghv solve [SCENARIO.toml] [--json] [--csv FILE]
+//! ```
+//! Exit codes: 0 converged, 1 the solve failed (reason on stderr), 2 invalid scenario or usage.
 
-fn main() {
-    eprintln!("ghv: no command yet");
-    std::process::exit(2);
+use ghv_guidance::plan::{PlanError, Planner, Solution};
+use ghv_guidance::Scenario;
+use std::io::Write;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage: ghv solve [SCENARIO.toml] [--json] [--csv FILE]";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("solve") => solve(&args[1..]),
+        Some("-h") | Some("--help") | Some("help") => {
+            println!("{USAGE}");
+            ExitCode::SUCCESS
+        }
+        _ => {
+            eprintln!("{USAGE}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+struct Opts {
+    file: Option<String>,
+    json: bool,
+    csv: Option<String>,
+}
+
+fn parse(args: &[String]) -> Result<Opts, String> {
+    let mut o = Opts {
+        file: None,
+        json: false,
+        csv: None,
+    };
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--json" => o.json = true,
+            "--csv" => o.csv = Some(it.next().ok_or("--csv needs a file name")?.clone()),
+            s if s.starts_with('-') => return Err(format!("unknown option {s}")),
+            s => {
+                if o.file.is_some() {
+                    return Err("only one scenario file".into());
+                }
+                o.file = Some(s.to_string());
+            }
+        }
+    }
+    Ok(o)
+}
+
+fn load(file: &Option<String>) -> Result<Scenario, String> {
+    match file {
+        None => Ok(Scenario::nominal()),
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+            Scenario::from_toml(&text).map_err(|e| e.to_string())
+        }
+    }
+}
+
+fn solve(args: &[String]) -> ExitCode {
+    let opts = match parse(args) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("ghv: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    let sc = match load(&opts.file) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut planner = Planner::new();
+    let sol = match planner.solve(&sc, None) {
+        Ok(s) => s,
+        Err(PlanError::Scenario(e)) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Some(path) = &opts.csv {
+        if let Err(e) = write_csv(&sol, path) {
+            eprintln!("ghv: cannot write {path}: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    if opts.json {
+        match serde_json::to_string(&sol) {
+            Ok(s) => println!("{s}"),
+            Err(e) => {
+                eprintln!("ghv: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        print_summary(&sc, &sol);
+    }
+    ExitCode::SUCCESS
+}
+
+/// Writes the histories as CSV, one row per node.
+pub fn write_csv(sol: &Solution, path: &str) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let keys: Vec<&String> = sol.histories.keys().collect();
+    let first = ["time_s"];
+    let mut order: Vec<&str> = first.to_vec();
+    order.extend(
+        keys.iter()
+            .map(|k| k.as_str())
+            .filter(|k| !first.contains(k)),
+    );
+    writeln!(f, "{}", order.join(","))?;
+    let n = sol.histories["time_s"].len();
+    for i in 0..n {
+        let row: Vec<String> = order
+            .iter()
+            .map(|k| format!("{}", sol.histories[*k][i]))
+            .collect();
+        writeln!(f, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+fn print_summary(sc: &Scenario, s: &Solution) {
+    let i = &sc.initial;
+    let t = &sc.target;
+    println!("ghv solve: {}", s.name.as_deref().unwrap_or("scenario"));
+    println!(
+        "  initial   {:>10.0} ft  {:>8.0} ft/s  {:>9.0} lb",
+        i.altitude_ft, i.speed_ft_s, i.weight_lb
+    );
+    println!(
+        "  target    {:>10.0} ft  {:>8.0} ft/s  {:>6.2} deg incl  {:>6.2} deg fpa",
+        t.altitude_ft, t.speed_ft_s, t.inclination_deg, t.flight_path_deg
+    );
+    println!("  {:<28} {}", "status", s.status);
+    let rows = [
+        ("final time (s)", s.final_time_s, 2),
+        ("final weight (lb)", s.final_weight_lb, 1),
+        ("final altitude (ft)", s.final_altitude_ft, 1),
+        (
+            "final inertial speed (ft/s)",
+            s.final_inertial_speed_ft_s,
+            2,
+        ),
+        ("final inclination (deg)", s.final_inclination_deg, 4),
+        ("final flight path (deg)", s.final_flight_path_deg, 4),
+        ("alpha min / max (deg)", s.min_alpha_deg, 2),
+        ("", s.max_alpha_deg, 2),
+        ("max bank (deg)", s.max_bank_deg, 1),
+        ("max qbar (psf)", s.max_qbar_psf, 0),
+    ];
+    for (name, v, p) in rows {
+        if name.is_empty() {
+            continue;
+        }
+        if name.starts_with("alpha") {
+            println!(
+                "  {:<28} {:.2} / {:.2}",
+                name, s.min_alpha_deg, s.max_alpha_deg
+            );
+        } else {
+            println!("  {:<28} {:.*}", name, p, v);
+        }
+    }
+    println!(
+        "  {:<28} {} ({} continuation steps, {} start), M = {}, {:.0} ms",
+        "Newton iterations",
+        s.newton_iterations,
+        s.continuation_steps,
+        s.start,
+        s.intervals,
+        s.solve_time_ms
+    );
 }

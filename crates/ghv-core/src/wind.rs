@@ -77,6 +77,20 @@ pub struct WindTable {
     len: usize,
 }
 
+impl Default for WindTable {
+    /// A calm table: two knots (0 and 1 ft) with zero wind, so zero everywhere.
+    fn default() -> Self {
+        let mut t = Self {
+            altitude_ft: [0.0; WIND_TABLE_CAPACITY],
+            east_ft_s: [0.0; WIND_TABLE_CAPACITY],
+            north_ft_s: [0.0; WIND_TABLE_CAPACITY],
+            len: 2,
+        };
+        t.altitude_ft[1] = 1.0;
+        t
+    }
+}
+
 impl fmt::Debug for WindTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("WindTable")

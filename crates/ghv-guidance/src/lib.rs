@@ -3,9 +3,11 @@
 //! re-planning cycle, the dynamic-pressure throttle law and the closed-loop simulation.
 #![deny(missing_docs)]
 
+pub mod plan;
 pub mod scenario;
 
 pub use ghv_core;
+pub use plan::{PlanError, Planner, Solution};
 pub use scenario::{Scenario, ScenarioError};
 
 /// Largest grid (intervals M) a scenario may ask for.

@@ -599,3 +599,59 @@ where
 fn goal_eps_roll(_goal: &Params) -> f64 {
     0.0
 }
+
+impl<const CAP: usize> AscentWorkspace<CAP> {
+    /// Resamples the current solution onto `m` intervals over the time window
+    /// `[t_from, tf]` of the old solution (nondimensional, `0 <= t_from < tf`), by linear
+    /// interpolation in time of every component: the warm start of a re-plan from a later
+    /// state on the same trajectory (`t_from > 0`) or of a different grid (`t_from = 0`).
+    /// The final time of the new nodes is `tf - t_from`; the controls are interpolated too
+    /// and become the reference of the local search.
+    pub fn resample(&mut self, m: usize, t_from: f64) -> Result<(), Error> {
+        let m_old = self.m;
+        if m == 0 || m >= CAP || m_old == 0 {
+            return Err(Error::Capacity {
+                what: "ascent grid intervals",
+                needed: m,
+                capacity: CAP - 1,
+            });
+        }
+        let tf = self.nodes[m_old][super::I_TF];
+        if !(t_from >= 0.0 && t_from < tf) {
+            return Err(Error::OutOfRange {
+                what: "re-plan time",
+                value: t_from,
+                min: 0.0,
+                max: tf,
+            });
+        }
+        self.prev[1][..=m_old].copy_from_slice(&self.nodes[..=m_old]);
+        let old_controls = self.controls;
+        let tf_new = tf - t_from;
+        for k in 0..=m {
+            let t = t_from + tf_new * k as f64 / m as f64;
+            let pos = (t / tf * m_old as f64).clamp(0.0, m_old as f64);
+            let i = (libm::floor(pos) as usize).min(m_old - 1);
+            let w = pos - i as f64;
+            self.nodes[k] = self.prev[1][i] * (1.0 - w) + self.prev[1][i + 1] * w;
+            self.nodes[k][super::I_TF] = tf_new;
+            // Controls live on interval midpoints (k < m) and the final node (k = m).
+            let tc = if k < m {
+                t_from + tf_new * (k as f64 + 0.5) / m as f64
+            } else {
+                tf
+            };
+            let pc = (tc / tf * m_old as f64 - 0.5).clamp(0.0, (m_old - 1) as f64);
+            let j = (libm::floor(pc) as usize).min(m_old - 1);
+            let wc = pc - j as f64;
+            let (ca, cb) = (old_controls[j], old_controls[(j + 1).min(m_old - 1)]);
+            let mut c = ca;
+            c.alpha = ca.alpha + wc * (cb.alpha - ca.alpha);
+            c.roll = ca.roll + wc * super::control::wrap(cb.roll - ca.roll);
+            self.controls[k] = if k == m { old_controls[m_old] } else { c };
+        }
+        self.m = m;
+        self.reference[..=m].copy_from_slice(&self.controls[..=m]);
+        Ok(())
+    }
+}

@@ -1,0 +1,484 @@
+//! The planner front end: a [`Scenario`] in interface units in, a fuel-optimal ascent with
+//! interface-unit histories out (what `ghv solve` and the Python module return).
+
+use crate::scenario::{Scenario, VelocityFrame};
+use ghv_core::atmosphere::Us76;
+use ghv_core::bvp::BvpReport;
+use ghv_core::dynamics::{state_derivative, Control, Environment, Models};
+use ghv_core::frames;
+use ghv_core::ocp::solve::{
+    cold_start, AscentWorkspace, ColdStartReport, ContinuationSettings, Params,
+};
+use ghv_core::ocp::{optimal_control, split, OcpSettings, Target, I_TF};
+use ghv_core::units::{Scales, DEG, R0_FT};
+use ghv_core::vehicle::{GhameAero, GhameEngine};
+use ghv_core::wind::WindTable;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// Node capacity of the planner's workspace (grids up to `MAX_INTERVALS` intervals).
+pub const CAP: usize = crate::MAX_INTERVALS + 1;
+
+/// Default grid: M = 100 intervals, as in the dissertation.
+pub const DEFAULT_INTERVALS: usize = 100;
+
+/// Why a plan could not be produced.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanError {
+    /// The scenario is invalid (exit code 2).
+    Scenario(crate::ScenarioError),
+    /// The solver ran and did not converge (exit code 1).
+    NotConverged {
+        /// Newton status of the last solve.
+        status: String,
+        /// Newton iterations over all solves.
+        iterations: usize,
+        /// Continuation link that failed and how far it got.
+        link: String,
+        /// Homotopy parameter reached on that link.
+        reached: f64,
+    },
+    /// A model or input error met during the solve.
+    Model(ghv_core::Error),
+}
+
+impl fmt::Display for PlanError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PlanError::Scenario(e) => write!(f, "{e}"),
+            PlanError::NotConverged {
+                status,
+                iterations,
+                link,
+                reached,
+            } => write!(
+                f,
+                "solve failed: status {status} after {iterations} Newton iterations; continuation \"{link}\" reached {:.1} %",
+                100.0 * reached
+            ),
+            PlanError::Model(e) => write!(f, "solve failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+impl From<crate::ScenarioError> for PlanError {
+    fn from(e: crate::ScenarioError) -> Self {
+        PlanError::Scenario(e)
+    }
+}
+
+impl From<ghv_core::Error> for PlanError {
+    fn from(e: ghv_core::Error) -> Self {
+        PlanError::Model(e)
+    }
+}
+
+fn scenario_err(key: &str, e: ghv_core::Error) -> PlanError {
+    PlanError::Scenario(crate::ScenarioError {
+        key: key.into(),
+        message: e.to_string(),
+    })
+}
+
+/// The solver's nondimensional parameters of a scenario.
+pub fn scenario_params(sc: &Scenario) -> Result<(Params, Scales), PlanError> {
+    sc.validate()?;
+    let d = 1.0 / DEG;
+    let i = &sc.initial;
+    let t = &sc.target;
+    let scales = Scales::new(i.weight_lb);
+    let omega = if sc.earth.rotating {
+        scales.omega_e()
+    } else {
+        0.0
+    };
+    let lat = i.latitude_deg * d;
+    let lon = i.longitude_deg * d;
+    let heading = match i.heading_deg {
+        Some(h) => h * d,
+        None => frames::launch_azimuth(t.inclination_deg * d, lat, true)
+            .map_err(|e| scenario_err("target.inclination_deg", e))?,
+    };
+    let radius = 1.0 + i.altitude_ft / R0_FT;
+    let (speed, flight_path, heading) = match i.velocity_frame {
+        VelocityFrame::Inertial => (scales.speed(i.speed_ft_s), i.flight_path_deg * d, heading),
+        VelocityFrame::Relative => {
+            let r = frames::position(radius, lat, lon);
+            let vr = frames::velocity(
+                &r,
+                scales.speed(i.speed_ft_s),
+                i.flight_path_deg * d,
+                heading,
+            )?;
+            let v = frames::inertial_velocity(&r, &vr, omega);
+            frames::speed_path_heading(&r, &v)?
+        }
+    };
+    let c = &sc.constraints;
+    let p = Params {
+        altitude: i.altitude_ft / R0_FT,
+        speed,
+        flight_path,
+        heading,
+        latitude: lat,
+        longitude: lon,
+        mass: 1.0,
+        target: Target {
+            radius: 1.0 + t.altitude_ft / R0_FT,
+            speed: scales.speed(t.speed_ft_s),
+            inclination: t.inclination_deg * d,
+            flight_path: t.flight_path_deg * d,
+        },
+        omega,
+        eps_alpha: 0.0,
+        alpha_min: c.alpha_min_deg.unwrap_or(-3.0) * d,
+        alpha_max: c.alpha_max_deg.unwrap_or(21.0) * d,
+    };
+    Ok((p, scales))
+}
+
+/// A wind choice resolved: "none", "default" (the profile shipped for this role) or a CSV path.
+pub fn load_wind(choice: &str, default_csv: &str, key: &str) -> Result<WindTable, PlanError> {
+    let text = match choice {
+        "none" => return Ok(WindTable::default()),
+        "default" => default_csv.to_string(),
+        path => std::fs::read_to_string(path).map_err(|e| {
+            PlanError::Scenario(crate::ScenarioError {
+                key: key.into(),
+                message: format!("cannot read wind file {path}: {e}"),
+            })
+        })?,
+    };
+    WindTable::from_csv_str(&text).map_err(|e| scenario_err(key, e))
+}
+
+/// Node histories in interface units, keyed by the JSON names.
+pub type Histories = BTreeMap<String, Vec<f64>>;
+
+/// A solved ascent.
+#[derive(Debug, Clone, Serialize)]
+pub struct Solution {
+    /// Scenario name.
+    pub name: Option<String>,
+    /// The solve converged.
+    pub converged: bool,
+    /// Newton status of the last solve.
+    pub status: String,
+    /// Final time (s).
+    pub final_time_s: f64,
+    /// Final weight (lb).
+    pub final_weight_lb: f64,
+    /// Final altitude (ft).
+    pub final_altitude_ft: f64,
+    /// Final inertial speed (ft/s).
+    pub final_inertial_speed_ft_s: f64,
+    /// Final inclination (deg).
+    pub final_inclination_deg: f64,
+    /// Final inertial flight-path angle (deg).
+    pub final_flight_path_deg: f64,
+    /// Largest angle of attack over the nodes (deg).
+    pub max_alpha_deg: f64,
+    /// Smallest angle of attack over the nodes (deg).
+    pub min_alpha_deg: f64,
+    /// Largest dynamic pressure over the nodes (psf).
+    pub max_qbar_psf: f64,
+    /// Largest |bank| over the nodes (deg).
+    pub max_bank_deg: f64,
+    /// Newton iterations over all solves (continuation included).
+    pub newton_iterations: usize,
+    /// Continuation steps taken.
+    pub continuation_steps: usize,
+    /// How the solve started: "cold" or "warm".
+    pub start: String,
+    /// Wall time of the solve (ms).
+    pub solve_time_ms: f64,
+    /// Grid intervals M.
+    pub intervals: usize,
+    /// Largest |dH/dalpha| over interior-alpha nodes (optimality check).
+    pub max_abs_dh_dalpha: f64,
+    /// Histories over the nodes.
+    pub histories: Histories,
+    /// The solver's node vectors (nondimensional), for warm starts.
+    #[serde(skip)]
+    pub nodes: Vec<[f64; ghv_core::ocp::NY]>,
+    /// The scenario parameters solved (nondimensional).
+    #[serde(skip)]
+    pub params: Option<Params>,
+}
+
+/// The models a plan is made with.
+#[derive(Debug, Clone)]
+pub struct ModelSet {
+    /// Atmosphere.
+    pub atmosphere: Us76,
+    /// Aerodynamics.
+    pub aero: GhameAero,
+    /// Engine.
+    pub engine: GhameEngine,
+    /// Planning winds.
+    pub wind: WindTable,
+}
+
+impl Default for ModelSet {
+    fn default() -> Self {
+        Self {
+            atmosphere: Us76::default(),
+            aero: GhameAero::default(),
+            engine: GhameEngine::default(),
+            wind: WindTable::default(),
+        }
+    }
+}
+
+impl ModelSet {
+    /// Borrowed views for the core.
+    pub fn models(&self) -> Models<'_> {
+        Models {
+            atmosphere: &self.atmosphere,
+            aero: &self.aero,
+            engine: &self.engine,
+            wind: &self.wind,
+        }
+    }
+}
+
+/// Owns the models and the workspace; reuse it for many solves.
+pub struct Planner {
+    ws: Box<AscentWorkspace<CAP>>,
+    /// The planning models.
+    pub models: ModelSet,
+    /// Continuation settings of cold starts.
+    pub continuation: ContinuationSettings,
+}
+
+impl Default for Planner {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Planner {
+    /// A planner with the nominal models (US76, GHAME fits, no wind).
+    pub fn new() -> Self {
+        Self {
+            ws: AscentWorkspace::new_boxed(),
+            models: ModelSet::default(),
+            continuation: ContinuationSettings::default(),
+        }
+    }
+
+    /// Solves a scenario: cold (from nothing but the scenario) or warm from a previous solution
+    /// (a neighbouring scenario: continuation from its parameters to these).
+    pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
+        let t0 = std::time::Instant::now();
+        let (goal, scales) = scenario_params(sc)?;
+        let m = sc.solver.nodes.unwrap_or(DEFAULT_INTERVALS);
+        let base = OcpSettings::default();
+        let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
+            Some((w, wp)) => {
+                self.load_nodes(&w.nodes, m)?;
+                let cs = self.continuation;
+                let models = self.models.models();
+                let c = self.ws.continuation(
+                    |s| Params::blend(&wp, &goal, s).ascent(models, scales, &base),
+                    &cs,
+                    |_, _, _| {},
+                )?;
+                if !c.converged {
+                    return Err(PlanError::NotConverged {
+                        status: format!("{:?}", c.last.status),
+                        iterations: c.newton_iterations,
+                        link: "warm start".into(),
+                        reached: c.reached,
+                    });
+                }
+                (c.newton_iterations, c.steps, c.last, "warm")
+            }
+            None => {
+                let cs = self.continuation;
+                let models = self.models.models();
+                let r: ColdStartReport = cold_start(
+                    &mut self.ws,
+                    models,
+                    scales,
+                    &base,
+                    &goal,
+                    m,
+                    &cs,
+                    |_, _, _| {},
+                )?;
+                if !r.converged {
+                    return Err(PlanError::NotConverged {
+                        status: format!("{:?}", r.last.status),
+                        iterations: r.newton_iterations,
+                        link: r.failed_link.into(),
+                        reached: r.reached,
+                    });
+                }
+                (r.newton_iterations, r.steps, r.last, "cold")
+            }
+        };
+        let elapsed = t0.elapsed().as_secs_f64() * 1e3;
+        let mut sol = self.summarize(sc, &goal, scales, m, &last)?;
+        sol.newton_iterations = iterations;
+        sol.continuation_steps = steps;
+        sol.start = start.into();
+        sol.solve_time_ms = elapsed;
+        Ok(sol)
+    }
+
+    fn load_nodes(
+        &mut self,
+        nodes: &[[f64; ghv_core::ocp::NY]],
+        m: usize,
+    ) -> Result<(), PlanError> {
+        let m_old = nodes.len().saturating_sub(1);
+        if m_old == 0 || m_old >= CAP {
+            return Err(PlanError::Model(ghv_core::Error::Invalid {
+                what: "warm start has no nodes",
+            }));
+        }
+        for (k, n) in nodes.iter().enumerate() {
+            self.ws.nodes[k] = ghv_core::ocp::solve::Node::from_column_slice(n);
+        }
+        self.ws.m = m_old;
+        if m != m_old {
+            self.ws.resample(m, 0.0)?;
+        }
+        Ok(())
+    }
+
+    fn summarize(
+        &self,
+        sc: &Scenario,
+        goal: &Params,
+        scales: Scales,
+        m: usize,
+        last: &BvpReport,
+    ) -> Result<Solution, PlanError> {
+        let models = self.models.models();
+        let env = Environment {
+            scales,
+            omega: goal.omega,
+        };
+        let settings = OcpSettings {
+            alpha_min: goal.alpha_min,
+            alpha_max: goal.alpha_max,
+            ..OcpSettings::default()
+        };
+        let nodes: Vec<[f64; ghv_core::ocp::NY]> = self
+            .ws
+            .solution()
+            .iter()
+            .map(|n| core::array::from_fn(|i| n[i]))
+            .collect();
+        let tf = nodes[m][I_TF];
+        let mut h: Histories = BTreeMap::new();
+        let names = [
+            "time_s",
+            "altitude_ft",
+            "relative_speed_ft_s",
+            "inertial_speed_ft_s",
+            "flight_path_deg",
+            "heading_deg",
+            "alpha_deg",
+            "bank_deg",
+            "qbar_psf",
+            "mach",
+            "weight_lb",
+            "thrust_lbf",
+            "latitude_deg",
+            "longitude_deg",
+        ];
+        for n in names {
+            h.insert(n.into(), Vec::with_capacity(m + 1));
+        }
+        let mut max_dh: f64 = 0.0;
+        let mut roll_hint = 0.0;
+        for (k, y) in nodes.iter().enumerate() {
+            let t = tf * k as f64 / m as f64;
+            let (x, p) = split(y);
+            let sol = optimal_control(&models, &env, &settings, &x, &p, roll_hint)?;
+            roll_hint = sol.roll;
+            if sol.bound == 0 {
+                let j = ghv_core::ocp::point_derivs(
+                    &ghv_core::ocp::Ascent {
+                        models,
+                        env,
+                        x0: x,
+                        target: goal.target,
+                        settings,
+                        fixed_tf: 0.0,
+                    },
+                    &x,
+                    &p,
+                    &Control {
+                        alpha: sol.alpha,
+                        roll: sol.roll,
+                    },
+                )?;
+                max_dh = max_dh.max(j.hu[0].abs());
+            }
+            let u = Control {
+                alpha: sol.alpha,
+                roll: sol.roll,
+            };
+            let (_, aux) = state_derivative(&models, &env, &x, &u, settings.throttle)?;
+            let r = [x[0], x[1], x[2]];
+            let v = [x[3], x[4], x[5]];
+            let (_, lat, lon_i) = frames::spherical(&r);
+            let (speed, gamma, heading) = frames::speed_path_heading(&r, &v)?;
+            let lon = lon_i - goal.omega * t;
+            let push = |h: &mut Histories, k: &str, v: f64| h.get_mut(k).map(|x| x.push(v));
+            push(&mut h, "time_s", scales.time_s(t));
+            push(&mut h, "altitude_ft", aux.altitude_ft);
+            push(&mut h, "relative_speed_ft_s", aux.relative_speed_ft_s);
+            push(&mut h, "inertial_speed_ft_s", scales.speed_ft_s(speed));
+            push(&mut h, "flight_path_deg", gamma * DEG);
+            push(&mut h, "heading_deg", heading * DEG);
+            push(&mut h, "alpha_deg", sol.alpha * DEG);
+            push(&mut h, "bank_deg", sol.roll * DEG);
+            push(&mut h, "qbar_psf", aux.qbar_psf);
+            push(&mut h, "mach", aux.mach);
+            push(&mut h, "weight_lb", scales.weight_lb(x[6]));
+            push(&mut h, "thrust_lbf", aux.thrust_lbf);
+            push(&mut h, "latitude_deg", lat * DEG);
+            push(
+                &mut h,
+                "longitude_deg",
+                ghv_core::ocp::control::wrap(lon) * DEG,
+            );
+        }
+        let yf = &nodes[m];
+        let rf = [yf[0], yf[1], yf[2]];
+        let vf = [yf[3], yf[4], yf[5]];
+        let fold = |k: &str, f: fn(f64, f64) -> f64, init: f64| h[k].iter().copied().fold(init, f);
+        Ok(Solution {
+            name: sc.name.clone(),
+            converged: last.converged(),
+            status: format!("{:?}", last.status),
+            final_time_s: scales.time_s(tf),
+            final_weight_lb: scales.weight_lb(yf[6]),
+            final_altitude_ft: (ghv_core::ad::v3::norm(&rf) - 1.0) * R0_FT,
+            final_inertial_speed_ft_s: scales.speed_ft_s(ghv_core::ad::v3::norm(&vf)),
+            final_inclination_deg: frames::inclination(&rf, &vf) * DEG,
+            final_flight_path_deg: frames::flight_path_angle(&rf, &vf) * DEG,
+            max_alpha_deg: fold("alpha_deg", f64::max, f64::NEG_INFINITY),
+            min_alpha_deg: fold("alpha_deg", f64::min, f64::INFINITY),
+            max_qbar_psf: fold("qbar_psf", f64::max, f64::NEG_INFINITY),
+            max_bank_deg: h["bank_deg"].iter().fold(0.0f64, |a, b| a.max(b.abs())),
+            newton_iterations: 0,
+            continuation_steps: 0,
+            start: String::new(),
+            solve_time_ms: 0.0,
+            intervals: m,
+            max_abs_dh_dalpha: max_dh,
+            histories: h,
+            nodes,
+            params: Some(*goal),
+        })
+    }
+}
