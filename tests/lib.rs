@@ -1,1 +1,9 @@
 //! Integration tests of ghv, one binary (modules below).
+//!
+//! Modules live in subdirectories (`name/mod.rs`): a top-level `tests/*.rs` file would also be
+//! built by Cargo as a test binary of its own.
+
+#[macro_use]
+mod common;
+
+mod ascent;

@@ -1,0 +1,955 @@
+//! Validation of the fuel-optimal ascent optimizer (issue 4, Validation a-g) against the
+//! dissertation (Murillo 2010, Sec. 7.1, Tables 7.1-7.5), the method notes
+//! (`shared/spec/method-notes.md`) and independent checks (RK4 re-integration, grid refinement,
+//! re-targeted perturbations).
+//!
+//! The solves are slow (a cold start is a chain of continuations, ~6-20 s in release), so those
+//! tests are `#[ignore]`d and run by `.ci/run` with `cargo test --release -- --ignored`. The fast
+//! ones check the `ghv solve` command line on invalid scenarios.
+
+use crate::common::{assert_targets_met, nominal_solution, scenario, solve_logged};
+use ghv_core::dynamics::{rk4_step, state_derivative, Control, Environment};
+use ghv_core::frames;
+use ghv_core::units::{Scales, DEG, R0_FT};
+use ghv_guidance::plan::ModelSet;
+use ghv_guidance::{Scenario, Solution};
+use std::process::Command;
+
+// ---------------------------------------------------------------------------------------------
+// Re-integration of a solved control history with the RK4 propagator.
+// ---------------------------------------------------------------------------------------------
+
+/// Interpolation of the node control histories.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Interp {
+    /// Piecewise linear in time.
+    Linear,
+    /// Cubic Hermite with Catmull-Rom (central-difference) slopes, one-sided at the ends.
+    Cubic,
+}
+
+/// Samples a uniform-grid history `v` (M+1 values over tau in [0, 1]) at `tau`.
+fn sample(v: &[f64], tau: f64, how: Interp) -> f64 {
+    let m = v.len() - 1;
+    let s = (tau.clamp(0.0, 1.0)) * m as f64;
+    let k = (s.floor() as usize).min(m - 1);
+    let u = s - k as f64;
+    match how {
+        Interp::Linear => v[k] + u * (v[k + 1] - v[k]),
+        Interp::Cubic => {
+            let p = |i: isize| -> f64 {
+                if i < 0 {
+                    2.0 * v[0] - v[1]
+                } else if i as usize > m {
+                    2.0 * v[m] - v[m - 1]
+                } else {
+                    v[i as usize]
+                }
+            };
+            let k = k as isize;
+            let (p0, p1) = (p(k), p(k + 1));
+            let m0 = 0.5 * (p(k + 1) - p(k - 1));
+            let m1 = 0.5 * (p(k + 2) - p(k));
+            let (u2, u3) = (u * u, u * u * u);
+            (2.0 * u3 - 3.0 * u2 + 1.0) * p0
+                + (u3 - 2.0 * u2 + u) * m0
+                + (-2.0 * u3 + 3.0 * u2) * p1
+                + (u3 - u2) * m1
+        }
+    }
+}
+
+/// Terminal figures of a re-integrated trajectory (interface units).
+#[derive(Clone, Copy, Debug)]
+struct Terminal {
+    altitude_ft: f64,
+    speed_ft_s: f64,
+    flight_path_deg: f64,
+    inclination_deg: f64,
+    weight_lb: f64,
+}
+
+/// A solved trajectory's initial state, environment and node controls, re-flown by RK4.
+struct Replay {
+    models: ModelSet,
+    env: Environment,
+    x0: [f64; 7],
+    tf_s: f64,
+    /// Node angle of attack (rad).
+    alpha: Vec<f64>,
+    /// Node roll about the relative velocity (rad), unwrapped to be continuous.
+    roll: Vec<f64>,
+    /// RK4 steps (fixed, so the terminal state is smooth in tf).
+    steps: usize,
+}
+
+impl Replay {
+    fn new(sol: &Solution, step_s: f64) -> Self {
+        let p = sol.params.expect("solution parameters");
+        let w0 = sol.histories["weight_lb"][0];
+        let env = Environment {
+            scales: Scales::new(w0),
+            omega: p.omega,
+        };
+        let x0 = p.initial_state().expect("initial state");
+        // The solver's first node is the initial state (left boundary condition).
+        for i in 0..7 {
+            assert!(
+                (sol.nodes[0][i] - x0[i]).abs() < 1e-12,
+                "node 0 differs from the initial state in component {i}"
+            );
+        }
+        let alpha: Vec<f64> = sol.histories["alpha_deg"].iter().map(|a| a / DEG).collect();
+        let mut roll: Vec<f64> = sol.histories["bank_deg"].iter().map(|a| a / DEG).collect();
+        for k in 1..roll.len() {
+            let tau = std::f64::consts::TAU;
+            while roll[k] - roll[k - 1] > 0.5 * tau {
+                roll[k] -= tau;
+            }
+            while roll[k] - roll[k - 1] < -0.5 * tau {
+                roll[k] += tau;
+            }
+        }
+        let tf_s = sol.final_time_s;
+        Self {
+            models: ModelSet::default(),
+            env,
+            x0,
+            tf_s,
+            alpha,
+            roll,
+            steps: (tf_s / step_s).ceil() as usize,
+        }
+    }
+
+    /// Flies the control `ctl(tau) -> (alpha, roll)` (rad, tau = t / tf in [0, 1]) for `tf_s`
+    /// seconds at throttle 2 with `self.steps` RK4 steps.
+    fn fly(&self, tf_s: f64, ctl: &dyn Fn(f64) -> (f64, f64)) -> Terminal {
+        let models = self.models.models();
+        let env = self.env;
+        let tf = env.scales.time(tf_s);
+        let h = tf / self.steps as f64;
+        let mut f = |t: f64, x: &[f64; 7]| {
+            let (alpha, roll) = ctl(t / tf);
+            state_derivative(&models, &env, x, &Control { alpha, roll }, 2.0).map(|(d, _)| d)
+        };
+        let mut x = self.x0;
+        for k in 0..self.steps {
+            x = rk4_step(&mut f, k as f64 * h, &x, h).expect("RK4 step");
+        }
+        let r = [x[0], x[1], x[2]];
+        let v = [x[3], x[4], x[5]];
+        let norm = |a: &[f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        Terminal {
+            altitude_ft: (norm(&r) - 1.0) * R0_FT,
+            speed_ft_s: env.scales.speed_ft_s(norm(&v)),
+            flight_path_deg: frames::flight_path_angle(&r, &v) * DEG,
+            inclination_deg: frames::inclination(&r, &v) * DEG,
+            weight_lb: env.scales.weight_lb(x[6]),
+        }
+    }
+
+    /// The node controls, interpolated.
+    fn control(&self, tau: f64, how: Interp) -> (f64, f64) {
+        (sample(&self.alpha, tau, how), sample(&self.roll, tau, how))
+    }
+}
+
+/// Terminal errors (ft, ft/s, deg, deg) of `t` against the scenario's target.
+fn terminal_errors(sc: &Scenario, t: &Terminal) -> [f64; 4] {
+    [
+        t.altitude_ft - sc.target.altitude_ft,
+        t.speed_ft_s - sc.target.speed_ft_s,
+        t.flight_path_deg - sc.target.flight_path_deg,
+        t.inclination_deg - sc.target.inclination_deg,
+    ]
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fast tests: the command line on invalid scenarios (no solve).
+// ---------------------------------------------------------------------------------------------
+
+fn temp_toml(tag: &str, text: &str) -> std::path::PathBuf {
+    let p = std::env::temp_dir().join(format!("ghv-it-{}-{tag}.toml", std::process::id()));
+    std::fs::write(&p, text).expect("write temp scenario");
+    p
+}
+
+fn run_ghv(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args(args)
+        .output()
+        .expect("run ghv");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Invalid scenarios exit 2 with a message naming the key (issue 4, `ghv solve` contract).
+#[test]
+fn cli_invalid_scenarios_exit_2_naming_the_key() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("unknown-key", "[initial]\naltitude = 85000.0\n", "altitude"),
+        ("unknown-table", "[bogus]\nx = 1\n", "bogus"),
+        (
+            "negative-weight",
+            "[initial]\nweight_lb = -5.0\n",
+            "initial.weight_lb",
+        ),
+        (
+            "nan-altitude",
+            "[initial]\naltitude_ft = nan\n",
+            "initial.altitude_ft",
+        ),
+        // Infeasible: a final speed below the initial one.
+        (
+            "slow-target",
+            "[initial]\nspeed_ft_s = 5500.0\n[target]\nspeed_ft_s = 5000.0\n",
+            "target.speed_ft_s",
+        ),
+        // Infeasible: an inclination below the launch latitude (28.5 deg).
+        (
+            "low-inclination",
+            "[target]\ninclination_deg = 20.0\n",
+            "target.inclination_deg",
+        ),
+        (
+            "alpha-bound",
+            "[constraints]\nalpha_max_deg = 30.0\n",
+            "constraints.alpha_max_deg",
+        ),
+        (
+            "alpha-order",
+            "[constraints]\nalpha_min_deg = 5.0\nalpha_max_deg = 4.0\n",
+            "constraints.alpha_max_deg",
+        ),
+        ("few-nodes", "[solver]\nnodes = 5\n", "solver.nodes"),
+        (
+            "bad-frame",
+            "[initial]\nvelocity_frame = \"galactic\"\n",
+            "galactic",
+        ),
+        (
+            "bad-toml",
+            "[initial\naltitude_ft = 1\n",
+            "invalid scenario",
+        ),
+    ];
+    for (tag, text, key) in cases {
+        let p = temp_toml(tag, text);
+        let (code, stdout, stderr) = run_ghv(&["solve", p.to_str().unwrap(), "--json"]);
+        let _ = std::fs::remove_file(&p);
+        assert_eq!(code, Some(2), "{tag}: exit code (stderr: {stderr})");
+        assert!(
+            stderr.contains(key),
+            "{tag}: stderr should name {key}: {stderr}"
+        );
+        assert!(stdout.is_empty(), "{tag}: nothing on stdout: {stdout}");
+    }
+}
+
+/// Usage errors exit 2.
+#[test]
+fn cli_usage_errors_exit_2() {
+    for args in [
+        &["solve", "--frobnicate"][..],
+        &["solve", "/nonexistent/ghv-no-such-file.toml"][..],
+        &["solve", "a.toml", "b.toml"][..],
+        &["solve", "--csv"][..],
+        &["launch"][..],
+        &[][..],
+    ] {
+        let (code, _, stderr) = run_ghv(args);
+        assert_eq!(code, Some(2), "{args:?}: exit code (stderr: {stderr})");
+        assert!(!stderr.trim().is_empty(), "{args:?}: a message on stderr");
+    }
+}
+
+/// The Sec. 7.1.1 validation scenario parses to what the text says.
+#[test]
+fn planar_validation_scenario_parses() {
+    let sc = Scenario::from_toml(PLANAR_TOML).expect("parse");
+    assert_eq!(sc.initial.altitude_ft, 76_000.0);
+    assert_eq!(sc.initial.speed_ft_s, 5_500.0);
+    assert_eq!(sc.initial.weight_lb, 280_000.0);
+    assert_eq!(sc.target.altitude_ft, 130_000.0);
+    assert_eq!(sc.target.speed_ft_s, 14_000.0);
+    assert_eq!(sc.target.inclination_deg, 51.6);
+    assert!(!sc.earth.rotating);
+    assert!(sc.initial.heading_deg.is_none());
+}
+
+/// Sec. 7.1.1: non-rotating Earth, 76,000 ft start; the default heading (the launch azimuth)
+/// puts the initial orbital plane at the target inclination, so the motion stays planar.
+const PLANAR_TOML: &str = r#"
+name = "Sec. 7.1.1 planar validation"
+[initial]
+altitude_ft = 76000.0
+speed_ft_s = 5500.0
+flight_path_deg = 0.0
+weight_lb = 280000.0
+[target]
+altitude_ft = 130000.0
+speed_ft_s = 14000.0
+inclination_deg = 51.6
+flight_path_deg = 0.0
+[earth]
+rotating = false
+"#;
+
+// ---------------------------------------------------------------------------------------------
+// a. Sec. 7.1.1 planar validation.
+// ---------------------------------------------------------------------------------------------
+
+/// a. Dissertation Sec. 7.1.1: finite differences tf = 176.8 s, 228,100 lb; DIDO 177.4 s,
+/// 228,500 lb. Method notes Sec. 1 (the same model, M = 100): 176.80 s, 227,890.3 lb; direct
+/// collocation 227,889.9 lb.
+#[test]
+#[ignore = "cold solve (~10 s in release)"]
+fn a_planar_validation_sec_7_1_1() {
+    let sc = Scenario::from_toml(PLANAR_TOML).unwrap();
+    let s = solve_logged(&sc, None).expect("planar validation: cold solve");
+    assert_targets_met(&sc, &s);
+    // Planar: the heading stays at the launch azimuth within a hair, no bank.
+    let hd = &s.histories["heading_deg"];
+    let spread = hd.iter().fold(0.0f64, |a, h| a.max((h - hd[0]).abs()));
+    eprintln!(
+        "[a] tf {:.2} s, W {:.1} lb, heading spread {:.2e} deg, max |bank| {:.2e} deg",
+        s.final_time_s, s.final_weight_lb, spread, s.max_bank_deg
+    );
+    assert_close!(
+        s.final_weight_lb,
+        228_100.0,
+        0.003,
+        "final weight vs dissertation FD (lb)"
+    );
+    assert_close!(
+        s.final_weight_lb,
+        228_500.0,
+        0.003,
+        "final weight vs DIDO (lb)"
+    );
+    assert_close!(
+        s.final_time_s,
+        176.8,
+        0.02,
+        "final time vs dissertation FD (s)"
+    );
+    assert_close!(s.final_time_s, 177.4, 0.02, "final time vs DIDO (s)");
+    assert_within!(
+        s.final_weight_lb,
+        227_890.3,
+        2.0,
+        "final weight vs method notes M = 100 (lb)"
+    );
+    assert_within!(
+        s.final_weight_lb,
+        227_889.9,
+        2.0,
+        "final weight vs direct collocation (lb)"
+    );
+    assert!(
+        s.max_bank_deg < 1e-3,
+        "planar case banks: {} deg",
+        s.max_bank_deg
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// b. Table 7.1.
+// ---------------------------------------------------------------------------------------------
+
+/// Table 7.1 (3-D, rotating Earth, no wind; to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg):
+/// initial altitude (ft), final time (s), final weight (lb).
+const TABLE_7_1: [(f64, f64, f64); 9] = [
+    (55_000.0, 101.3, 233_138.0),
+    (60_000.0, 129.3, 233_744.0),
+    (65_000.0, 144.4, 234_113.0),
+    (70_000.0, 155.8, 234_344.0),
+    (75_000.0, 165.0, 234_501.0),
+    (80_000.0, 173.2, 234_617.0),
+    (85_000.0, 180.5, 234_711.0),
+    (90_000.0, 185.4, 234_769.0),
+    (95_000.0, 190.2, 234_795.0),
+];
+
+/// b. Table 7.1: every row from a cold start, final weight within 0.3 %, final time within 12 %,
+/// final weight rising with the initial altitude.
+#[test]
+#[ignore = "nine cold solves (~1-3 min in release)"]
+fn b_table_7_1_initial_altitude_sweep() {
+    let mut failures = Vec::new();
+    let mut weights = Vec::new();
+    eprintln!("[b] h0 (ft) | tf (s) ours / text | W (lb) ours / text | max |bank| (deg)");
+    for &(h0, tf_ref, w_ref) in TABLE_7_1.iter() {
+        let sc = scenario(h0, 130_000.0, 14_000.0, None);
+        let s = match solve_logged(&sc, None) {
+            Ok(s) => s,
+            Err(e) => {
+                failures.push(format!("{h0} ft: {e}"));
+                continue;
+            }
+        };
+        assert_targets_met(&sc, &s);
+        eprintln!(
+            "[b] {h0:.0} | {:.2} / {tf_ref} | {:.1} / {w_ref} ({:+.3} %) | {:.1}",
+            s.final_time_s,
+            s.final_weight_lb,
+            100.0 * (s.final_weight_lb / w_ref - 1.0),
+            s.max_bank_deg
+        );
+        let dw = (s.final_weight_lb / w_ref - 1.0).abs();
+        let dt = (s.final_time_s / tf_ref - 1.0).abs();
+        if dw > 0.003 {
+            failures.push(format!(
+                "{h0} ft: final weight {:.1} lb vs {w_ref} ({:.3} %)",
+                s.final_weight_lb,
+                100.0 * dw
+            ));
+        }
+        if dt > 0.12 {
+            failures.push(format!(
+                "{h0} ft: final time {:.2} s vs {tf_ref} ({:.1} %)",
+                s.final_time_s,
+                100.0 * dt
+            ));
+        }
+        weights.push((h0, s.final_weight_lb));
+    }
+    for w in weights.windows(2) {
+        if w[1].1 <= w[0].1 {
+            failures.push(format!(
+                "final weight not rising: {} ft {:.1} lb -> {} ft {:.1} lb",
+                w[0].0, w[0].1, w[1].0, w[1].1
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "Table 7.1 failures:\n{}",
+        failures.join("\n")
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// c. Alpha bound, Table 7.5.
+// ---------------------------------------------------------------------------------------------
+
+/// c. Table 7.5 (85,000 ft start, alpha <= 8.5 deg): the bound holds at every node and the
+/// constrained final weight is no higher than the unconstrained one's.
+#[test]
+#[ignore = "eight cold solves (~1-2 min in release)"]
+fn c_alpha_bound_table_7_5() {
+    let mut failures = Vec::new();
+    for (hf, vf) in [
+        (130_000.0, 14_000.0),
+        (130_000.0, 16_000.0),
+        (150_000.0, 16_000.0),
+        (170_000.0, 16_000.0),
+    ] {
+        let free_sc = scenario(85_000.0, hf, vf, None);
+        let bound_sc = scenario(85_000.0, hf, vf, Some(8.5));
+        let free = if hf == 130_000.0 && vf == 14_000.0 {
+            Ok(nominal_solution().clone())
+        } else {
+            solve_logged(&free_sc, None)
+        };
+        let bound = solve_logged(&bound_sc, None);
+        let (free, bound) = match (free, bound) {
+            (Ok(f), Ok(b)) => (f, b),
+            (f, b) => {
+                failures.push(format!(
+                    "{hf}/{vf}: unconstrained {:?}, constrained {:?}",
+                    f.err(),
+                    b.err()
+                ));
+                continue;
+            }
+        };
+        assert_targets_met(&free_sc, &free);
+        assert_targets_met(&bound_sc, &bound);
+        let max_alpha = bound.histories["alpha_deg"]
+            .iter()
+            .fold(f64::MIN, |a, &b| a.max(b));
+        let on_bound = bound.histories["alpha_deg"]
+            .iter()
+            .filter(|&&a| a > 8.5 - 1e-6)
+            .count();
+        eprintln!(
+            "[c] {hf:.0} ft / {vf:.0} ft/s: unconstrained {:.2} s {:.1} lb (max alpha {:.2}) | \
+             constrained {:.2} s {:.1} lb (max alpha {:.4}, {} nodes on the bound) | dW {:+.1} lb",
+            free.final_time_s,
+            free.final_weight_lb,
+            free.max_alpha_deg,
+            bound.final_time_s,
+            bound.final_weight_lb,
+            max_alpha,
+            on_bound,
+            bound.final_weight_lb - free.final_weight_lb
+        );
+        if max_alpha > 8.51 {
+            failures.push(format!("{hf}/{vf}: max alpha {max_alpha} deg > 8.51"));
+        }
+        // Equal up to the solver's tolerance when the bound is inactive.
+        if bound.final_weight_lb > free.final_weight_lb + 0.05 {
+            failures.push(format!(
+                "{hf}/{vf}: constrained {:.2} lb heavier than unconstrained {:.2} lb",
+                bound.final_weight_lb, free.final_weight_lb
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "Table 7.5 failures:\n{}",
+        failures.join("\n")
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// d. A-posteriori check by RK4 re-integration.
+// ---------------------------------------------------------------------------------------------
+
+/// d. Re-integrates the equations of motion (RK4, 10 ms) from the initial state with the solved
+/// node controls (alpha, roll) interpolated linearly in time, throttle 2: the terminal state
+/// must meet the target within 100 ft, 5 ft/s, 0.05 deg flight path, 0.01 deg inclination.
+#[test]
+#[ignore = "cold solve + RK4 re-integration (~10 s in release)"]
+fn d_rk4_reintegration_of_the_control_history() {
+    let s = nominal_solution();
+    let sc = scenario(85_000.0, 130_000.0, 14_000.0, None);
+    let rp = Replay::new(s, 0.01);
+    let mut errs = Vec::new();
+    for how in [Interp::Linear, Interp::Cubic] {
+        let t = rp.fly(rp.tf_s, &|tau| rp.control(tau, how));
+        let e = terminal_errors(&sc, &t);
+        eprintln!(
+            "[d] {how:?}: altitude {:+.2} ft, speed {:+.3} ft/s, flight path {:+.5} deg, \
+             inclination {:+.6} deg, weight {:.1} lb (solver {:.1}, {:+.2})",
+            e[0],
+            e[1],
+            e[2],
+            e[3],
+            t.weight_lb,
+            s.final_weight_lb,
+            t.weight_lb - s.final_weight_lb
+        );
+        errs.push((how, e));
+    }
+    let e = errs[0].1;
+    assert_within!(
+        e[0],
+        0.0,
+        100.0,
+        "RK4 final altitude error (ft), linear controls"
+    );
+    assert_within!(
+        e[1],
+        0.0,
+        5.0,
+        "RK4 final speed error (ft/s), linear controls"
+    );
+    assert_within!(
+        e[2],
+        0.0,
+        0.05,
+        "RK4 final flight-path error (deg), linear controls"
+    );
+    assert_within!(
+        e[3],
+        0.0,
+        0.01,
+        "RK4 final inclination error (deg), linear controls"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// e. Grid convergence.
+// ---------------------------------------------------------------------------------------------
+
+/// e. Final weight at M = 50, 100, 200 (the M = 100 solution warm-started onto the other grids):
+/// second-order convergence, (w100 - w50) / (w200 - w100) ~ 4. Method notes Sec. 5: M = 100
+/// 234,921.4 lb, M = 200 234,920.8 lb, direct 234,920.6 lb.
+#[test]
+#[ignore = "cold solve + two warm solves (~15 s in release)"]
+fn e_grid_convergence_second_order() {
+    let s100 = nominal_solution();
+    let mut w = Vec::new();
+    for m in [50usize, 200] {
+        let mut sc = scenario(85_000.0, 130_000.0, 14_000.0, None);
+        sc.solver.nodes = Some(m);
+        sc.name = Some(format!("nominal, M = {m}"));
+        let s = solve_logged(&sc, Some(s100)).expect("warm solve on another grid");
+        assert_targets_met(&sc, &s);
+        assert_eq!(s.intervals, m);
+        w.push((m, s.final_time_s, s.final_weight_lb));
+    }
+    let (w50, w100, w200) = (w[0].2, s100.final_weight_lb, w[1].2);
+    let ratio = (w100 - w50) / (w200 - w100);
+    let extrap = w200 + (w200 - w100) / 3.0;
+    eprintln!(
+        "[e] M = 50: {:.2} s {:.3} lb | M = 100: {:.2} s {:.3} lb | M = 200: {:.2} s {:.3} lb | \
+         ratio {ratio:.3} | Richardson {extrap:.3} lb",
+        w[0].1, w50, s100.final_time_s, w100, w[1].1, w200
+    );
+    assert_within!(w100, 234_921.4, 2.0, "M = 100 weight vs method notes (lb)");
+    assert_within!(w200, 234_920.8, 2.0, "M = 200 weight vs method notes (lb)");
+    assert_within!(
+        extrap,
+        234_920.6,
+        2.0,
+        "extrapolated weight vs direct optimum (lb)"
+    );
+    assert!(
+        (2.5..=6.0).contains(&ratio),
+        "convergence ratio {ratio} outside [2.5, 6] (w50 {w50}, w100 {w100}, w200 {w200})"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// f. Optimality against re-targeted perturbations.
+// ---------------------------------------------------------------------------------------------
+
+/// Re-targets a control family to the four terminal conditions by Newton's method with
+/// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
+/// alpha slope over tau, roll offset) (rad). Returns the converged terminal state and z.
+fn retarget(
+    rp: &Replay,
+    sc: &Scenario,
+    bump: &dyn Fn(f64) -> f64,
+) -> Result<(Terminal, [f64; 4], usize), String> {
+    let ctl = |z: &[f64; 4]| {
+        let z = *z;
+        move |tau: f64| {
+            let (a, r) = rp.control(tau, Interp::Cubic);
+            (a + z[1] + z[2] * tau + bump(tau), r + z[3])
+        }
+    };
+    // Residual in comparable units: ft, ft/s, and 1e-4 deg for the angles.
+    let resid = |z: &[f64; 4]| {
+        let t = rp.fly(z[0], &ctl(z));
+        let e = terminal_errors(sc, &t);
+        ([e[0], e[1], e[2] * 1e4, e[3] * 1e4], t)
+    };
+    let mut z = [rp.tf_s, 0.0, 0.0, 0.0];
+    let steps = [0.02, 1e-5, 1e-5, 1e-5];
+    for it in 0..15 {
+        let (g, t) = resid(&z);
+        let e = terminal_errors(sc, &t);
+        if e[0].abs() < 0.01 && e[1].abs() < 1e-4 && e[2].abs() < 1e-7 && e[3].abs() < 1e-7 {
+            return Ok((t, z, it));
+        }
+        let mut j = nalgebra::Matrix4::<f64>::zeros();
+        for c in 0..4 {
+            let mut zp = z;
+            zp[c] += steps[c];
+            let (gp, _) = resid(&zp);
+            for r in 0..4 {
+                j[(r, c)] = (gp[r] - g[r]) / steps[c];
+            }
+        }
+        let rhs = nalgebra::Vector4::new(g[0], g[1], g[2], g[3]);
+        let dz = j.lu().solve(&rhs).ok_or("singular re-targeting Jacobian")?;
+        for c in 0..4 {
+            z[c] -= dz[c];
+        }
+    }
+    Err(format!("re-targeting did not converge, z = {z:?}"))
+}
+
+/// f. The solution beats nearby feasible alternatives: smooth bumps of +/-0.3 deg on the alpha
+/// history over windows of the flight, each re-targeted to the exact terminal conditions (tf,
+/// alpha offset and slope, roll offset by Newton on the RK4 integrator), end lighter than the
+/// re-targeted unperturbed history.
+#[test]
+#[ignore = "cold solve + ~100 RK4 re-integrations (~20 s in release)"]
+fn f_optimality_against_retargeted_perturbations() {
+    let s = nominal_solution();
+    let sc = scenario(85_000.0, 130_000.0, 14_000.0, None);
+    let rp = Replay::new(s, 0.01);
+    let none = |_: f64| 0.0;
+    let (base, zb, itb) = retarget(&rp, &sc, &none).expect("re-target the optimum");
+    eprintln!(
+        "[f] optimum re-targeted in {itb} its: W {:.3} lb (solver {:.3}), tf {:.3} s, \
+         alpha offset {:.2e} deg, slope {:.2e} deg, roll offset {:.2e} deg",
+        base.weight_lb,
+        s.final_weight_lb,
+        zb[0],
+        zb[1] * DEG,
+        zb[2] * DEG,
+        zb[3] * DEG
+    );
+    assert_within!(
+        base.weight_lb,
+        s.final_weight_lb,
+        5.0,
+        "re-targeted optimum vs solver (lb)"
+    );
+    let mut failures = Vec::new();
+    let amp = 0.3 / DEG;
+    for (t0, t1) in [(0.0, 0.2), (0.15, 0.45), (0.4, 0.7), (0.65, 0.95)] {
+        for sign in [1.0, -1.0] {
+            let bump = move |tau: f64| {
+                if tau <= t0 || tau >= t1 {
+                    0.0
+                } else {
+                    let x = std::f64::consts::PI * (tau - t0) / (t1 - t0);
+                    sign * amp * x.sin().powi(2)
+                }
+            };
+            match retarget(&rp, &sc, &bump) {
+                Ok((t, z, it)) => {
+                    let dw = t.weight_lb - base.weight_lb;
+                    eprintln!(
+                        "[f] bump {:+.1} deg on tau [{t0}, {t1}]: re-targeted in {it} its, \
+                         tf {:.3} s, W {:.3} lb, dW {dw:+.4} lb",
+                        sign * 0.3,
+                        z[0],
+                        t.weight_lb
+                    );
+                    if dw >= 0.0 {
+                        failures.push(format!(
+                            "bump {:+.1} deg on [{t0}, {t1}]: {:.4} lb >= optimum {:.4} lb",
+                            sign * 0.3,
+                            t.weight_lb,
+                            base.weight_lb
+                        ));
+                    }
+                }
+                Err(e) => failures.push(format!("bump on [{t0}, {t1}] sign {sign}: {e}")),
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "optimality failures:\n{}",
+        failures.join("\n")
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// g. Range of Tables 7.2-7.5 (results withheld: convergence, targets, stated trends).
+// ---------------------------------------------------------------------------------------------
+
+/// Solves a series of final altitudes; returns the converged ones and the failures.
+fn series(
+    label: &str,
+    h0: f64,
+    vf: f64,
+    hfs: &[f64],
+    alpha_max: Option<f64>,
+) -> (Vec<(f64, Solution)>, Vec<String>) {
+    let mut ok = Vec::new();
+    let mut failures = Vec::new();
+    for &hf in hfs {
+        let sc = scenario(h0, hf, vf, alpha_max);
+        match solve_logged(&sc, None) {
+            Ok(s) => {
+                assert_targets_met(&sc, &s);
+                if let Some(a) = alpha_max {
+                    if s.max_alpha_deg > a + 0.01 {
+                        failures.push(format!("{hf}: max alpha {} > {a}", s.max_alpha_deg));
+                    }
+                }
+                ok.push((hf, s));
+            }
+            Err(e) => failures.push(format!("{label} {hf} ft: {e}")),
+        }
+    }
+    eprintln!("[g] {label}: hf (ft) | tf (s) | W (lb) | max |bank| (deg) | alpha range (deg)");
+    for (hf, s) in &ok {
+        eprintln!(
+            "[g] {label}: {hf:.0} | {:.2} | {:.1} | {:.1} | {:.2}..{:.2}",
+            s.final_time_s, s.final_weight_lb, s.max_bank_deg, s.min_alpha_deg, s.max_alpha_deg
+        );
+    }
+    (ok, failures)
+}
+
+/// Checks monotone trends over consecutive converged cases: `time_sign` and `weight_sign` are
+/// the signs of d(tf)/d(hf) and d(W)/d(hf) the dissertation's text states.
+fn trends(label: &str, ok: &[(f64, Solution)], time_sign: f64, weight_sign: f64) -> Vec<String> {
+    let mut f = Vec::new();
+    for w in ok.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let dt = b.1.final_time_s - a.1.final_time_s;
+        let dw = b.1.final_weight_lb - a.1.final_weight_lb;
+        if dt * time_sign <= 0.0 {
+            f.push(format!(
+                "{label}: final time {} ft {:.2} s -> {} ft {:.2} s",
+                a.0, a.1.final_time_s, b.0, b.1.final_time_s
+            ));
+        }
+        if dw * weight_sign <= 0.0 {
+            f.push(format!(
+                "{label}: final weight {} ft {:.1} lb -> {} ft {:.1} lb",
+                a.0, a.1.final_weight_lb, b.0, b.1.final_weight_lb
+            ));
+        }
+    }
+    f
+}
+
+const HF_SUBSET: [f64; 4] = [130_000.0, 150_000.0, 170_000.0, 200_000.0];
+
+/// g. Table 7.2 (90,000 ft start, 14,000 ft/s): "as the final altitude increases the final time
+/// decreases" and fuel consumption increases (final weight decreases).
+#[test]
+#[ignore = "four cold solves (~1 min in release)"]
+fn g_table_7_2_range_90kft_14k() {
+    let (ok, mut failures) = series("Table 7.2", 90_000.0, 14_000.0, &HF_SUBSET, None);
+    failures.extend(trends("Table 7.2", &ok, -1.0, -1.0));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// g. Table 7.3 (90,000 ft start, 16,000 ft/s): "an increase in final time and decrease in final
+/// weight when the final altitude is increased".
+#[test]
+#[ignore = "four cold solves (~1 min in release)"]
+fn g_table_7_3_range_90kft_16k() {
+    let (ok, mut failures) = series("Table 7.3", 90_000.0, 16_000.0, &HF_SUBSET, None);
+    failures.extend(trends("Table 7.3", &ok, 1.0, -1.0));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// g. Table 7.4 (75,000 ft start, 16,000 ft/s): "the same characteristics are present. The
+/// increase in final altitude results in longer flight time and lower final weight."
+#[test]
+#[ignore = "four cold solves (~1 min in release)"]
+fn g_table_7_4_range_75kft_16k() {
+    let (ok, mut failures) = series("Table 7.4", 75_000.0, 16_000.0, &HF_SUBSET, None);
+    failures.extend(trends("Table 7.4", &ok, 1.0, -1.0));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// g. The alpha bound of 8.5 deg across the range (75,000 and 90,000 ft starts): converges, the
+/// bound holds, and the constrained weight is no higher than the unconstrained one's.
+#[test]
+#[ignore = "eight cold solves (~2 min in release)"]
+fn g_alpha_bound_across_the_range() {
+    let mut failures = Vec::new();
+    for (h0, vf, hf) in [
+        (90_000.0, 14_000.0, 200_000.0),
+        (90_000.0, 16_000.0, 200_000.0),
+        (75_000.0, 16_000.0, 130_000.0),
+        (75_000.0, 16_000.0, 200_000.0),
+    ] {
+        let label = format!("{h0:.0}/{vf:.0}");
+        let (free, f1) = series(&format!("{label} free"), h0, vf, &[hf], None);
+        let (bound, f2) = series(&format!("{label} alpha<=8.5"), h0, vf, &[hf], Some(8.5));
+        failures.extend(f1);
+        failures.extend(f2);
+        if let (Some((_, a)), Some((_, b))) = (free.first(), bound.first()) {
+            if b.final_weight_lb > a.final_weight_lb + 0.05 {
+                failures.push(format!(
+                    "{label} {hf}: constrained {:.2} lb heavier than unconstrained {:.2} lb",
+                    b.final_weight_lb, a.final_weight_lb
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The command line on a solve: converged nominal exits 0 with the JSON contract; an unreachable
+// target fails cleanly with exit 1 within a cap.
+// ---------------------------------------------------------------------------------------------
+
+/// `ghv solve --json` on the nominal case: exit 0 and the contract's keys.
+#[test]
+#[ignore = "cold solve through the CLI (~10 s in release)"]
+fn cli_nominal_json() {
+    let (code, stdout, stderr) = run_ghv(&["solve", "--json"]);
+    assert_eq!(code, Some(0), "stderr: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    for k in [
+        "converged",
+        "status",
+        "final_time_s",
+        "final_weight_lb",
+        "final_altitude_ft",
+        "final_inertial_speed_ft_s",
+        "final_inclination_deg",
+        "final_flight_path_deg",
+        "max_alpha_deg",
+        "min_alpha_deg",
+        "max_qbar_psf",
+        "newton_iterations",
+        "solve_time_ms",
+        "histories",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    assert_eq!(v["converged"], serde_json::Value::Bool(true));
+    for k in [
+        "time_s",
+        "altitude_ft",
+        "relative_speed_ft_s",
+        "inertial_speed_ft_s",
+        "flight_path_deg",
+        "alpha_deg",
+        "bank_deg",
+        "qbar_psf",
+        "mach",
+        "weight_lb",
+        "thrust_lbf",
+        "latitude_deg",
+        "longitude_deg",
+    ] {
+        let a = v["histories"][k]
+            .as_array()
+            .unwrap_or_else(|| panic!("history {k}"));
+        assert_eq!(a.len(), 101, "history {k} over the M + 1 nodes");
+    }
+    // Method notes Sec. 5: M = 100, 234,921.4 lb (direct 234,920.6).
+    assert_within!(
+        v["final_weight_lb"].as_f64().unwrap(),
+        234_921.4,
+        2.0,
+        "CLI final weight"
+    );
+}
+
+/// An altitude the engine cannot reach (400,000 ft: no air, no thrust) fails with exit 1 and a
+/// one-line reason, within a cap (no hang).
+#[test]
+#[ignore = "failing solve through the CLI (up to a few minutes)"]
+fn cli_unreachable_altitude_exits_1() {
+    let p = temp_toml("unreachable", "[target]\naltitude_ft = 400000.0\n");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args(["solve", p.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn ghv");
+    let t0 = std::time::Instant::now();
+    let cap = std::time::Duration::from_secs(300);
+    let status = loop {
+        if let Some(st) = child.try_wait().expect("wait") {
+            break st;
+        }
+        if t0.elapsed() > cap {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(&p);
+            panic!("ghv solve of an unreachable altitude still running after {cap:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    let out = child.wait_with_output().expect("output");
+    let _ = std::fs::remove_file(&p);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    eprintln!(
+        "[cli] unreachable altitude: {:?} after {:.1} s: {stderr}",
+        status.code(),
+        t0.elapsed().as_secs_f64()
+    );
+    assert_eq!(status.code(), Some(1), "stderr: {stderr}");
+    assert!(
+        stderr.contains("solve failed"),
+        "reason on stderr: {stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+}
