@@ -52,8 +52,10 @@ impl<const N: usize> Jet<N> {
         let mut out = Self::constant(f0);
         for i in 0..N {
             out.g[i] = f1 * self.g[i];
-            for k in 0..N {
-                out.h[i][k] = f1 * self.h[i][k] + f2 * self.g[i] * self.g[k];
+            for k in i..N {
+                let h = f1 * self.h[i][k] + f2 * self.g[i] * self.g[k];
+                out.h[i][k] = h;
+                out.h[k][i] = h;
             }
         }
         out
@@ -68,7 +70,7 @@ impl<const N: usize> Jet<N> {
             if fa != 0.0 {
                 for i in 0..N {
                     out.g[i] += fa * inner[a].g[i];
-                    for k in 0..N {
+                    for k in i..N {
                         out.h[i][k] += fa * inner[a].h[i][k];
                     }
                 }
@@ -78,11 +80,17 @@ impl<const N: usize> Jet<N> {
                 if fab != 0.0 {
                     for i in 0..N {
                         let ti = fab * inner[a].g[i];
-                        for k in 0..N {
+                        for k in i..N {
                             out.h[i][k] += ti * inner[b].g[k];
                         }
                     }
                 }
+            }
+        }
+        // Only the upper triangle was accumulated for the second-order terms: symmetrize.
+        for i in 0..N {
+            for k in (i + 1)..N {
+                out.h[k][i] = out.h[i][k];
             }
         }
         out
@@ -197,11 +205,14 @@ impl<const N: usize> Mul for Jet<N> {
         let mut out = Self::constant(self.v * o.v);
         for i in 0..N {
             out.g[i] = self.g[i] * o.v + self.v * o.g[i];
-            for k in 0..N {
-                out.h[i][k] = self.h[i][k] * o.v
+            // The Hessian is symmetric: compute the upper triangle and mirror it.
+            for k in i..N {
+                let h = self.h[i][k] * o.v
                     + self.v * o.h[i][k]
                     + self.g[i] * o.g[k]
                     + o.g[i] * self.g[k];
+                out.h[i][k] = h;
+                out.h[k][i] = h;
             }
         }
         out
@@ -336,6 +347,8 @@ pub trait Scalar:
     + Mul<f64, Output = Self>
     + Div<f64, Output = Self>
 {
+    /// False for plain values: models may then skip computing their partials.
+    const HAS_DERIVATIVES: bool = true;
     /// A constant.
     fn cst(v: f64) -> Self;
     /// The value without derivatives.
@@ -351,6 +364,7 @@ pub trait Scalar:
 }
 
 impl Scalar for f64 {
+    const HAS_DERIVATIVES: bool = false;
     #[inline]
     fn cst(v: f64) -> Self {
         v
@@ -451,5 +465,169 @@ pub mod v3 {
     #[inline]
     pub fn value<S: Scalar>(a: &[S; 3]) -> [f64; 3] {
         [a[0].value(), a[1].value(), a[2].value()]
+    }
+}
+
+/// A value with its gradient in `N` variables (first-order forward mode): the cheap path when
+/// no second derivatives are needed (the costate right-hand side of a residual evaluation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dual<const N: usize> {
+    /// The value.
+    pub v: f64,
+    /// First partial derivatives.
+    pub g: [f64; N],
+}
+
+impl<const N: usize> Dual<N> {
+    /// A constant.
+    pub const fn constant(v: f64) -> Self {
+        Self { v, g: [0.0; N] }
+    }
+    /// The independent variable number `i` with value `v`.
+    pub fn variable(v: f64, i: usize) -> Self {
+        let mut d = Self::constant(v);
+        if i < N {
+            d.g[i] = 1.0;
+        }
+        d
+    }
+    #[inline]
+    fn map(&self, f0: f64, f1: f64) -> Self {
+        let mut o = Self::constant(f0);
+        for i in 0..N {
+            o.g[i] = f1 * self.g[i];
+        }
+        o
+    }
+}
+
+impl<const N: usize> Add for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn add(mut self, o: Self) -> Self {
+        self.v += o.v;
+        for i in 0..N {
+            self.g[i] += o.g[i];
+        }
+        self
+    }
+}
+
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(mut self, o: Self) -> Self {
+        self.v -= o.v;
+        for i in 0..N {
+            self.g[i] -= o.g[i];
+        }
+        self
+    }
+}
+
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, o: Self) -> Self {
+        let mut r = Self::constant(self.v * o.v);
+        for i in 0..N {
+            r.g[i] = self.g[i] * o.v + self.v * o.g[i];
+        }
+        r
+    }
+}
+
+impl<const N: usize> Div for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, o: Self) -> Self {
+        let inv = 1.0 / o.v;
+        let v = self.v * inv;
+        let mut r = Self::constant(v);
+        for i in 0..N {
+            r.g[i] = (self.g[i] - v * o.g[i]) * inv;
+        }
+        r
+    }
+}
+
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        self * -1.0
+    }
+}
+
+impl<const N: usize> Add<f64> for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn add(mut self, c: f64) -> Self {
+        self.v += c;
+        self
+    }
+}
+
+impl<const N: usize> Sub<f64> for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn sub(mut self, c: f64) -> Self {
+        self.v -= c;
+        self
+    }
+}
+
+impl<const N: usize> Mul<f64> for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(mut self, c: f64) -> Self {
+        self.v *= c;
+        for i in 0..N {
+            self.g[i] *= c;
+        }
+        self
+    }
+}
+
+impl<const N: usize> Div<f64> for Dual<N> {
+    type Output = Self;
+    #[inline]
+    fn div(self, c: f64) -> Self {
+        self * (1.0 / c)
+    }
+}
+
+impl<const N: usize> Scalar for Dual<N> {
+    #[inline]
+    fn cst(v: f64) -> Self {
+        Dual::constant(v)
+    }
+    #[inline]
+    fn value(&self) -> f64 {
+        self.v
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        let s = libm::sqrt(self.v);
+        self.map(s, 0.5 / s)
+    }
+    #[inline]
+    fn sin(self) -> Self {
+        self.map(libm::sin(self.v), libm::cos(self.v))
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        self.map(libm::cos(self.v), -libm::sin(self.v))
+    }
+    #[inline]
+    fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self {
+        let mut o = Self::constant(outer.v);
+        for a in 0..K {
+            let fa = outer.g[a];
+            for i in 0..N {
+                o.g[i] += fa * inner[a].g[i];
+            }
+        }
+        o
     }
 }

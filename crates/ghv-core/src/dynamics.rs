@@ -205,18 +205,41 @@ pub fn state_derivative<S: Scalar>(
     let vu = speed_unit_ft_s();
     let vr_ft = vrn * vu;
     let mach = vr_ft / a_snd;
-    let aero = models.aero.coefficients(mach.value(), u.alpha.value())?;
-    let ca = S::lift(&aero.ca, &[mach, u.alpha]);
-    let cn = S::lift(&aero.cn, &[mach, u.alpha]);
-    let eng = models.engine.sample(
-        rho.value(),
-        vr_ft.value(),
-        mach.value(),
-        u.alpha.value(),
-        throttle,
-    )?;
-    let thrust = S::lift(&eng.thrust_lbf, &[rho, vr_ft, mach, u.alpha]);
-    let flow = S::lift(&eng.fuel_flow_slug_s, &[rho, vr_ft, mach, u.alpha]);
+    let (ca, cn, thrust, flow) = if S::HAS_DERIVATIVES {
+        let aero = models.aero.coefficients(mach.value(), u.alpha.value())?;
+        let eng = models.engine.sample(
+            rho.value(),
+            vr_ft.value(),
+            mach.value(),
+            u.alpha.value(),
+            throttle,
+        )?;
+        let e_in = [rho, vr_ft, mach, u.alpha];
+        (
+            S::lift(&aero.ca, &[mach, u.alpha]),
+            S::lift(&aero.cn, &[mach, u.alpha]),
+            S::lift(&eng.thrust_lbf, &e_in),
+            S::lift(&eng.fuel_flow_slug_s, &e_in),
+        )
+    } else {
+        // Plain values: the models' fast paths, no partials.
+        let aero = models
+            .aero
+            .coefficient_values(mach.value(), u.alpha.value())?;
+        let eng = models.engine.values(
+            rho.value(),
+            vr_ft.value(),
+            mach.value(),
+            u.alpha.value(),
+            throttle,
+        )?;
+        (
+            S::cst(aero.ca),
+            S::cst(aero.cn),
+            S::cst(eng.thrust_lbf),
+            S::cst(eng.fuel_flow_slug_s),
+        )
+    };
     let qbar = rho * vr_ft * vr_ft * 0.5;
     let w0 = env.scales.weight0_lb;
     // Eqs. (3.27), (3.28), (3.30): forces in g's of the current weight.

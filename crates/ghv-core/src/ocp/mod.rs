@@ -16,7 +16,7 @@ pub mod control;
 pub mod guess;
 pub mod solve;
 
-use crate::ad::{v3, Jet};
+use crate::ad::{v3, Dual, Jet};
 use crate::dynamics::{state_derivative, Control, Environment, Models};
 use crate::Error;
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
@@ -327,17 +327,15 @@ pub fn rhs_at(
     *out = [0.0; NY];
     match jac {
         None => {
-            let (f, _) = state_derivative(&a.models, &a.env, &x, &u, a.settings.throttle)?;
-            // -dH/dx at fixed control: a first-order jet suffices, but the 9-variable jet is
-            // shared with the Jacobian path; use a cheap 7-variable first-order pass here.
-            let xs: [Jet<7>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+            // -dH/dx at fixed control: first-order duals suffice (no Hessian needed here).
+            let xs: [Dual<7>; 7] = core::array::from_fn(|i| Dual::variable(x[i], i));
             let us = Control {
-                alpha: Jet::<7>::constant(u.alpha),
-                roll: Jet::<7>::constant(u.roll),
+                alpha: Dual::<7>::constant(u.alpha),
+                roll: Dual::<7>::constant(u.roll),
             };
             let (fj, _) = state_derivative(&a.models, &a.env, &xs, &us, a.settings.throttle)?;
             for i in 0..7 {
-                out[i] = tf * f[i];
+                out[i] = tf * fj[i].v;
                 let mut hx = 0.0;
                 for k in 0..7 {
                     hx += p[k] * fj[k].g[i];
