@@ -210,7 +210,7 @@ pub struct Solution {
 }
 
 /// The models a plan is made with.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct ModelSet {
     /// Atmosphere.
     pub atmosphere: Us76,
@@ -220,17 +220,6 @@ pub struct ModelSet {
     pub engine: GhameEngine,
     /// Planning winds.
     pub wind: WindTable,
-}
-
-impl Default for ModelSet {
-    fn default() -> Self {
-        Self {
-            atmosphere: Us76::default(),
-            aero: GhameAero::default(),
-            engine: GhameEngine::default(),
-            wind: WindTable::default(),
-        }
-    }
 }
 
 impl ModelSet {

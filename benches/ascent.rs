@@ -1,0 +1,142 @@
+//! The ascent optimizer at M = 100 on the nominal case (85,000 ft, 5,500 ft/s, 280,000 lb to
+//! 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg; rotating Earth, no wind):
+//!
+//! - `ascent/cold_solve`: from nothing but the scenario (the cold-start chain of continuations);
+//! - `ascent/warm_resolve`: the guidance re-plan: from the state 1 s along the solution (flown
+//!   with the plan's first command), the plan resampled onto the remaining time and re-solved,
+//!   local control search, free final time inside Newton;
+//! - `ascent/warm_resolve_secant`: the same with the dissertation's secant iteration on H(tf).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use ghv_core::atmosphere::Us76;
+use ghv_core::dynamics::{rk4_step, state_derivative, Control, Models};
+use ghv_core::frames;
+use ghv_core::ocp::solve::{
+    cold_start, default_bvp_settings, AscentWorkspace, ContinuationSettings, Params,
+};
+use ghv_core::ocp::{ControlSearch, OcpSettings, Target};
+use ghv_core::units::{Scales, R0_FT};
+use ghv_core::vehicle::{GhameAero, GhameEngine};
+use ghv_core::wind::NoWind;
+
+const M: usize = 100;
+
+fn nominal(scales: &Scales) -> Params {
+    let d = std::f64::consts::PI / 180.0;
+    let lat = 28.5 * d;
+    Params {
+        altitude: 85_000.0 / R0_FT,
+        speed: scales.speed(5_500.0),
+        flight_path: 0.0,
+        heading: frames::launch_azimuth(51.6 * d, lat, true).expect("azimuth"),
+        latitude: lat,
+        longitude: -80.6 * d,
+        mass: 1.0,
+        target: Target {
+            radius: 1.0 + 130_000.0 / R0_FT,
+            speed: scales.speed(14_000.0),
+            inclination: 51.6 * d,
+            flight_path: 0.0,
+        },
+        omega: scales.omega_e(),
+        eps_alpha: 0.0,
+        alpha_min: -3.0 * d,
+        alpha_max: 21.0 * d,
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let (atm, aero, eng, wind) = (
+        Us76::default(),
+        GhameAero::default(),
+        GhameEngine::default(),
+        NoWind,
+    );
+    let models = Models {
+        atmosphere: &atm,
+        aero: &aero,
+        engine: &eng,
+        wind: &wind,
+    };
+    let scales = Scales::new(280_000.0);
+    let goal = nominal(&scales);
+    let cs = ContinuationSettings::default();
+    let mut ws = AscentWorkspace::<{ M + 1 }>::new_boxed();
+    let mut g = c.benchmark_group("ascent");
+    g.sample_size(10).measurement_time(Duration::from_secs(30));
+    g.bench_function("cold_solve", |b| {
+        b.iter(|| {
+            let r = cold_start(
+                &mut ws,
+                models,
+                scales,
+                &OcpSettings::default(),
+                &goal,
+                M,
+                &cs,
+                |_, _, _| {},
+            )
+            .expect("cold start");
+            assert!(r.converged);
+            black_box(ws.nodes[M][6])
+        })
+    });
+    // The state 1 s along, flown with the plan's first command.
+    let base = OcpSettings {
+        control_search: ControlSearch::Local,
+        ..OcpSettings::default()
+    };
+    let a0 = goal.ascent(models, scales, &base).expect("ascent");
+    let c0 = ws.controls[0];
+    let u = Control {
+        alpha: c0.alpha,
+        roll: c0.roll,
+    };
+    let mut x: [f64; 7] = core::array::from_fn(|i| ws.nodes[0][i]);
+    let dt = scales.time(1.0);
+    let mut f = |_t: f64, x: &[f64; 7]| Ok(state_derivative(&models, &a0.env, x, &u, 2.0)?.0);
+    for _ in 0..50 {
+        x = rk4_step(&mut f, 0.0, &x, dt / 50.0).expect("rk4");
+    }
+    let mut a1 = a0;
+    a1.x0 = x;
+    let plan = AscentWorkspace::<{ M + 1 }>::new_boxed();
+    let mut plan = plan;
+    plan.nodes = ws.nodes;
+    plan.controls = ws.controls;
+    plan.m = M;
+    let mut work = AscentWorkspace::<{ M + 1 }>::new_boxed();
+    let settings = default_bvp_settings();
+    g.sample_size(30).measurement_time(Duration::from_secs(10));
+    g.bench_function("warm_resolve", |b| {
+        b.iter(|| {
+            work.nodes = plan.nodes;
+            work.controls = plan.controls;
+            work.m = M;
+            work.resample(M, dt).expect("resample");
+            let r = work.solve(&a1, &settings).expect("solve");
+            assert!(r.converged());
+            black_box(work.nodes[M][6])
+        })
+    });
+    g.bench_function("warm_resolve_secant", |b| {
+        b.iter(|| {
+            work.nodes = plan.nodes;
+            work.controls = plan.controls;
+            work.m = M;
+            work.resample(M, dt).expect("resample");
+            let r = work
+                .solve_secant(&a1, &settings, 1e-3, 1e-9, 20)
+                .expect("solve");
+            assert!(r.converged);
+            black_box(work.nodes[M][6])
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
