@@ -430,3 +430,6 @@ pub fn right_bc(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,298 @@
+//! Checks of the necessary conditions against central differences and brute force.
+
+use super::control::{hamiltonian, optimal_control, pv_roll};
+use super::*;
+use crate::atmosphere::Us76;
+use crate::dynamics::{Control, Environment, Models};
+use crate::frames;
+use crate::units::{Scales, R0_FT};
+use crate::vehicle::{GhameAero, GhameEngine};
+use crate::wind::{WindTable, GUIDANCE_CSV};
+
+const D: f64 = core::f64::consts::PI / 180.0;
+
+struct Fixture {
+    atm: Us76,
+    aero: GhameAero,
+    eng: GhameEngine,
+    wind: WindTable,
+}
+
+impl Fixture {
+    fn new() -> Self {
+        Self {
+            atm: Us76::default(),
+            aero: GhameAero::default(),
+            eng: GhameEngine::default(),
+            wind: WindTable::from_csv_str(GUIDANCE_CSV).unwrap(),
+        }
+    }
+    fn models(&self) -> Models<'_> {
+        Models {
+            atmosphere: &self.atm,
+            aero: &self.aero,
+            engine: &self.eng,
+            wind: &self.wind,
+        }
+    }
+}
+
+/// A mid-ascent state (96,300 ft, between wind knots, 8,000 ft/s, climbing 2 deg) with costates of the size the
+/// solver sees, Pv off the velocity by about 8 deg and out of the vertical plane.
+fn point(env: &Environment) -> ([f64; 7], [f64; 7]) {
+    let lat = 30.0 * D;
+    let r = frames::position(1.0 + 96_300.0 / R0_FT, lat, -78.0 * D);
+    let v = frames::velocity(&r, env.scales.speed(8_000.0), 2.0 * D, 44.0 * D).unwrap();
+    let (up, east, north) = frames::local_axes(&r).unwrap();
+    let vh: [f64; 3] = core::array::from_fn(|i| v[i] / crate::ad::v3::norm(&v));
+    let pv: [f64; 3] =
+        core::array::from_fn(|i| 0.35 * vh[i] + 0.05 * up[i] + 0.02 * (east[i] - north[i]));
+    let x = [r[0], r[1], r[2], v[0], v[1], v[2], 0.9];
+    let p = [0.6, -3.9, 2.1, pv[0], pv[1], pv[2], 1.02];
+    (x, p)
+}
+
+fn ascent<'a>(models: Models<'a>, env: Environment, x0: [f64; 7]) -> Ascent<'a> {
+    Ascent {
+        models,
+        env,
+        x0,
+        target: Target {
+            radius: 1.0 + 130_000.0 / R0_FT,
+            speed: env.scales.speed(14_000.0),
+            inclination: 51.6 * D,
+            flight_path: 0.0,
+        },
+        settings: OcpSettings::default(),
+        fixed_tf: 0.0,
+    }
+}
+
+#[test]
+fn costate_equations_are_minus_dh_dx_by_central_differences() {
+    let fx = Fixture::new();
+    let env = Environment::new(280_000.0, true);
+    let (x, p) = point(&env);
+    let a = ascent(fx.models(), env, x);
+    let u = Control {
+        alpha: 5.0 * D,
+        roll: 20.0 * D,
+    };
+    let d = point_derivs(&a, &x, &p, &u).unwrap();
+    let h_of = |x: &[f64; 7], u: &Control<f64>| {
+        hamiltonian(&a.models, &env, &a.settings, x, &p, u)
+            .unwrap()
+            .0
+    };
+    for i in 0..7 {
+        let e = 1e-7 * x[i].abs().max(1e-3);
+        let (mut xp, mut xm) = (x, x);
+        xp[i] += e;
+        xm[i] -= e;
+        let fd = (h_of(&xp, &u) - h_of(&xm, &u)) / (2.0 * e);
+        let err = (d.hx[i] - fd).abs() / fd.abs().max(1.0);
+        assert!(err < 1e-6, "dH/dx_{i}: jet {} fd {fd}", d.hx[i]);
+    }
+    // dH/du and the Hessian in u.
+    for l in 0..2 {
+        let e = 1e-6;
+        let (mut up, mut um) = (u, u);
+        if l == 0 {
+            up.alpha += e;
+            um.alpha -= e;
+        } else {
+            up.roll += e;
+            um.roll -= e;
+        }
+        let fd = (h_of(&x, &up) - h_of(&x, &um)) / (2.0 * e);
+        assert!((d.hu[l] - fd).abs() < 1e-6 * fd.abs().max(1.0), "dH/du_{l}");
+    }
+    // H = P . f (Eq. 4.4) and f = dH/dP.
+    let mut h = 0.0;
+    for i in 0..7 {
+        h += p[i] * d.f[i];
+    }
+    assert!((h - d.h).abs() < 1e-14 * h.abs().max(1.0));
+}
+
+#[test]
+fn rhs_and_terminal_jacobians_match_central_differences() {
+    let fx = Fixture::new();
+    let env = Environment::new(280_000.0, true);
+    let (x, p) = point(&env);
+    let mut a = ascent(fx.models(), env, x);
+    a.settings.eps_roll = 0.3; // exercise the 2x2 control sensitivity
+    let mut y = [0.0; NY];
+    y[..7].copy_from_slice(&x);
+    y[7..14].copy_from_slice(&p);
+    y[I_TF] = 0.21;
+    y[I_NU..].copy_from_slice(&[0.4, -0.2, 0.05, 0.3]);
+    let sol_at = |y: &[f64; NY]| {
+        let (x, p) = split(y);
+        optimal_control(&a.models, &env, &a.settings, &x, &p, 0.0).unwrap()
+    };
+    let sol = sol_at(&y);
+    assert_eq!(sol.bound, 0);
+    let mut f = [0.0; NY];
+    let mut j = [[0.0; NY]; NY];
+    rhs_at(&a, &y, &sol, &mut f, Some(&mut j)).unwrap();
+    let mut f2 = [0.0; NY];
+    rhs_at(&a, &y, &sol, &mut f2, None).unwrap();
+    for i in 0..NY {
+        assert!(
+            (f[i] - f2[i]).abs() <= 1e-13 * f[i].abs().max(1e-12),
+            "rhs paths differ at {i}"
+        );
+    }
+    let mut worst: f64 = 0.0;
+    for c in 0..NY {
+        let e = 1e-6 * y[c].abs().max(1e-2);
+        let (mut yp, mut ym) = (y, y);
+        yp[c] += e;
+        ym[c] -= e;
+        let (mut fp, mut fm) = ([0.0; NY], [0.0; NY]);
+        rhs_at(&a, &yp, &sol_at(&yp), &mut fp, None).unwrap();
+        rhs_at(&a, &ym, &sol_at(&ym), &mut fm, None).unwrap();
+        for r in 0..NY {
+            let fd = (fp[r] - fm[r]) / (2.0 * e);
+            worst = worst.max((j[r][c] - fd).abs() / fd.abs().max(1.0));
+        }
+    }
+    assert!(
+        worst < 1e-5,
+        "rhs Jacobian vs central differences: {worst:e}"
+    );
+    // Terminal conditions.
+    let mut res = [0.0; 12];
+    let mut jac = [[0.0; NY]; 12];
+    right_bc(&a, &y, &sol, &mut res, &mut jac).unwrap();
+    let mut worst: f64 = 0.0;
+    for c in 0..NY {
+        let e = 1e-6 * y[c].abs().max(1e-2);
+        let (mut yp, mut ym) = (y, y);
+        yp[c] += e;
+        ym[c] -= e;
+        let (mut rp, mut rm) = ([0.0; 12], [0.0; 12]);
+        let mut jj = [[0.0; NY]; 12];
+        right_bc(&a, &yp, &sol_at(&yp), &mut rp, &mut jj).unwrap();
+        right_bc(&a, &ym, &sol_at(&ym), &mut rm, &mut jj).unwrap();
+        for r in 0..12 {
+            let fd = (rp[r] - rm[r]) / (2.0 * e);
+            worst = worst.max((jac[r][c] - fd).abs() / fd.abs().max(1.0));
+        }
+    }
+    assert!(
+        worst < 1e-5,
+        "terminal Jacobian vs central differences: {worst:e}"
+    );
+}
+
+#[test]
+fn transversality_matches_the_printed_form_with_the_corrected_sign() {
+    // Eq. (4.61) with the sign of conventions.md: with P(tf) = sum nu_i dPsi_i/dx,
+    // V^2 (r.Pv) - r^2 (V.Pr) + (r.V)[r.Pr - V.Pv] = 0 whatever nu (gamma_f != 0 here).
+    let env = Environment::new(280_000.0, true);
+    let (x, _) = point(&env);
+    let t = Target::of_state(&[x[0], x[1], x[2]], &[x[3], x[4], x[5]]);
+    let r: [Jet<6>; 3] = core::array::from_fn(|i| Jet::variable(x[i], i));
+    let v: [Jet<6>; 3] = core::array::from_fn(|i| Jet::variable(x[3 + i], 3 + i));
+    let psi = t.psi(&r, &v);
+    let nu = [0.3, -1.1, 0.7, 0.45];
+    let mut pr = [0.0; 3];
+    let mut pv = [0.0; 3];
+    for i in 0..4 {
+        for k in 0..3 {
+            pr[k] += nu[i] * psi[i].g[k];
+            pv[k] += nu[i] * psi[i].g[3 + k];
+        }
+    }
+    let (rr, vv) = ([x[0], x[1], x[2]], [x[3], x[4], x[5]]);
+    use crate::ad::v3::dot;
+    let e461 = dot(&vv, &vv) * dot(&rr, &pv) - dot(&rr, &rr) * dot(&vv, &pr)
+        + dot(&rr, &vv) * (dot(&rr, &pr) - dot(&vv, &pv));
+    assert!(e461.abs() < 1e-12, "{e461}");
+}
+
+#[test]
+fn optimal_control_is_the_global_maximizer_of_h() {
+    let fx = Fixture::new();
+    let env = Environment::new(280_000.0, true);
+    let (x, p0) = point(&env);
+    let s = OcpSettings::default();
+    // Several costate directions, including Pv along Vr (roll immaterial) and Pv pointing
+    // below the velocity (best alpha near or on the lower bound, possibly inverted).
+    let mut cases = [p0; 4];
+    cases[1][3..6].copy_from_slice(&[x[3] * 1.7, x[4] * 1.7, x[5] * 1.7]);
+    let (up, _, _) = frames::local_axes(&[x[0], x[1], x[2]]).unwrap();
+    for i in 0..3 {
+        cases[2][3 + i] = p0[3 + i] - 0.12 * up[i];
+        cases[3][3 + i] = p0[3 + i] + 0.3 * up[i];
+    }
+    for (n, p) in cases.iter().enumerate() {
+        let sol = optimal_control(&fx.models(), &env, &s, &x, p, 0.0).unwrap();
+        // Brute force over a fine (alpha, roll) grid.
+        let mut best = f64::NEG_INFINITY;
+        for ia in 0..=240 {
+            let alpha = s.alpha_min + (s.alpha_max - s.alpha_min) * ia as f64 / 240.0;
+            for ir in 0..360 {
+                let roll = -core::f64::consts::PI + ir as f64 * D;
+                let u = Control { alpha, roll };
+                let (h, _) = hamiltonian(&fx.models(), &env, &s, &x, p, &u).unwrap();
+                best = best.max(h);
+            }
+        }
+        assert!(
+            sol.h >= best - 1e-12,
+            "case {n}: search {} < brute force {best}",
+            sol.h
+        );
+        assert!(sol.alpha >= s.alpha_min - 1e-15 && sol.alpha <= s.alpha_max + 1e-15);
+        if sol.bound == 0 {
+            assert!(
+                sol.h_aa < 0.0,
+                "case {n}: interior maximum must have d2H/dalpha2 < 0"
+            );
+        }
+    }
+    // Pv exactly along Vr: the roll is immaterial; the hint is kept, no NaN.
+    let mut p = p0;
+    let r = [x[0], x[1], x[2]];
+    let h_ft = (crate::ad::v3::norm(&r) - 1.0) * R0_FT;
+    let vr = crate::dynamics::air_velocity(&fx.wind, &env, &r, &[x[3], x[4], x[5]], h_ft).unwrap();
+    p[3..6].copy_from_slice(&vr);
+    let roll = pv_roll(&fx.models(), &env, &x, &p, 0.25).unwrap();
+    assert_eq!(roll, 0.25);
+    let sol = optimal_control(&fx.models(), &env, &s, &x, &p, 0.25).unwrap();
+    assert!(sol.alpha.is_finite() && sol.roll.is_finite() && sol.h.is_finite());
+}
+
+#[test]
+fn alpha_bounds_are_a_clamp_and_bad_settings_are_errors() {
+    let fx = Fixture::new();
+    let env = Environment::new(280_000.0, true);
+    let (x, mut p) = point(&env);
+    let (up, _, _) = frames::local_axes(&[x[0], x[1], x[2]]).unwrap();
+    for i in 0..3 {
+        p[3 + i] += 0.3 * up[i]; // wants a large alpha
+    }
+    let free = optimal_control(&fx.models(), &env, &OcpSettings::default(), &x, &p, 0.0).unwrap();
+    let s = OcpSettings {
+        alpha_max: 0.5 * free.alpha,
+        ..OcpSettings::default()
+    };
+    let bounded = optimal_control(&fx.models(), &env, &s, &x, &p, 0.0).unwrap();
+    assert_eq!(bounded.bound, 1);
+    assert_eq!(bounded.alpha, s.alpha_max);
+    assert!(bounded.h <= free.h);
+    let bad = OcpSettings {
+        alpha_max: 30.0 * D,
+        ..OcpSettings::default()
+    };
+    assert!(bad.validate().is_err());
+    let bad = OcpSettings {
+        throttle: f64::NAN,
+        ..OcpSettings::default()
+    };
+    assert!(bad.validate().is_err());
+    let _ = Scales::new(1.0);
+}
