@@ -4,7 +4,8 @@
 //! - `ascent/cold_solve`: from nothing but the scenario (the cold-start chain of continuations);
 //! - `ascent/warm_resolve`: the guidance re-plan: from the state 1 s along the solution (flown
 //!   with the plan's first command), the plan resampled onto the remaining time and re-solved,
-//!   local control search, free final time inside Newton;
+//!   local control search, free final time inside Newton, chord iterations after the first
+//!   Jacobian (`warm_resolve_full_newton`: a fresh Jacobian every iteration);
 //! - `ascent/warm_resolve_secant`: the same with the dissertation's secant iteration on H(tf).
 
 use std::hint::black_box;
@@ -15,7 +16,8 @@ use ghv_core::atmosphere::Us76;
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Models};
 use ghv_core::frames;
 use ghv_core::ocp::solve::{
-    cold_start, default_bvp_settings, AscentWorkspace, ContinuationSettings, Params,
+    cold_start, default_bvp_settings, warm_bvp_settings, AscentWorkspace, ContinuationSettings,
+    Params,
 };
 use ghv_core::ocp::{ControlSearch, OcpSettings, Target};
 use ghv_core::units::{Scales, R0_FT};
@@ -110,8 +112,20 @@ fn bench(c: &mut Criterion) {
     plan.m = M;
     let mut work = AscentWorkspace::<{ M + 1 }>::new_boxed();
     let settings = default_bvp_settings();
+    let chord = warm_bvp_settings();
     g.sample_size(30).measurement_time(Duration::from_secs(10));
     g.bench_function("warm_resolve", |b| {
+        b.iter(|| {
+            work.nodes = plan.nodes;
+            work.controls = plan.controls;
+            work.m = M;
+            work.resample(M, dt).expect("resample");
+            let r = work.solve(&a1, &chord).expect("solve");
+            assert!(r.converged());
+            black_box(work.nodes[M][6])
+        })
+    });
+    g.bench_function("warm_resolve_full_newton", |b| {
         b.iter(|| {
             work.nodes = plan.nodes;
             work.controls = plan.controls;

@@ -213,6 +213,10 @@ pub struct BvpSettings<const N: usize> {
     pub scale: SVector<f64, N>,
     /// Largest change of each component in one iteration (the whole step is shortened uniformly); `inf` for none.
     pub max_step: SVector<f64, N>,
+    /// Chord iterations: how many iterations after a fresh Jacobian reuse its factorization
+    /// (0: full Newton). A reused step that does not decrease `||E||^2` is retried with a fresh
+    /// Jacobian. Cheap near a solution, e.g. for warm re-solves.
+    pub chord_iterations: usize,
 }
 
 impl<const N: usize> Default for BvpSettings<N> {
@@ -224,6 +228,7 @@ impl<const N: usize> Default for BvpSettings<N> {
             tol_step: 1e-8,
             scale: SVector::repeat(1.0),
             max_step: SVector::repeat(f64::INFINITY),
+            chord_iterations: 0,
         }
     }
 }

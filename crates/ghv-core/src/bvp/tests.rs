@@ -843,3 +843,52 @@ fn per_interval_cache_matches_returned_nodes() {
         }
     }
 }
+
+#[test]
+fn chord_iterations_reach_the_same_solution_with_fewer_jacobians() {
+    // Bratu lower branch (closed form above), warm-ish guess y = 0.1 sin(pi t).
+    let m = 400;
+    let mut ws = BvpWorkspace::<2, 400>::new_boxed();
+    let start = |t: f64| {
+        V::<2>::new(
+            0.1 * (core::f64::consts::PI * t).sin(),
+            0.1 * core::f64::consts::PI * (core::f64::consts::PI * t).cos(),
+        )
+    };
+    let mut y_full = guess(m, 0.0, 1.0, start);
+    let full = ws
+        .solve(
+            &mut Bratu { lambda: 1.0 },
+            0.0,
+            1.0,
+            &mut y_full,
+            &BvpSettings::default(),
+        )
+        .unwrap();
+    let chord_set = BvpSettings {
+        chord_iterations: 4,
+        ..BvpSettings::default()
+    };
+    let mut y_chord = guess(m, 0.0, 1.0, start);
+    let chord = ws
+        .solve(
+            &mut Bratu { lambda: 1.0 },
+            0.0,
+            1.0,
+            &mut y_chord,
+            &chord_set,
+        )
+        .unwrap();
+    assert!(full.converged() && chord.converged(), "{full:?} {chord:?}");
+    assert!(chord.jacobian_calls < full.jacobian_calls, "{chord:?}");
+    for k in 0..=m {
+        assert!((y_full[k][0] - y_chord[k][0]).abs() < 1e-9);
+    }
+    let th = bratu_theta(1.0, 1.0);
+    assert_close!(
+        y_chord[0][1],
+        th * (th / 4.0).tanh(),
+        1e-5,
+        "chord Bratu y'(0)"
+    );
+}

@@ -512,33 +512,55 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         rep.residual = rmax;
         rep.record(rmax);
         self.backup(y);
+        let mut since_fresh = usize::MAX; // iterations since the last fresh Jacobian
         for it in 0..settings.max_iterations {
             rep.iterations = it + 1;
-            // Jacobian at the accepted iterate (the backup equals y here).
-            rep.jacobian_calls += self.m;
-            let mut unused = 0;
-            match self.sweep(problem, y, true, &mut unused) {
-                Ok(_) => self.phase = PHASE_ASSEMBLED,
-                Err(fail) => {
-                    if let EvalFail::Problem(e) = fail {
-                        rep.problem_error = Some(e);
-                    }
+            let reuse = since_fresh < settings.chord_iterations;
+            if reuse {
+                // Chord step: the stored factorization with the residual of the accepted iterate.
+                since_fresh += 1;
+                if !block::solve(&mut self.stages[..self.m], &mut self.last, self.nl) {
                     return Ok(self.restore_and_finish(problem, y, &mut rep, BvpStatus::NonFinite));
                 }
-            }
-            self.phase = PHASE_FACTORED;
-            match self.factor_and_solve() {
-                Ok(()) => self.phase = PHASE_STEPPED,
-                Err(FactorError::Singular) => {
-                    return Ok(self.restore_and_finish(
-                        problem,
-                        y,
-                        &mut rep,
-                        BvpStatus::SingularJacobian,
-                    ))
+                self.phase = PHASE_STEPPED;
+            } else {
+                since_fresh = 0;
+                // Jacobian at the accepted iterate (the backup equals y here).
+                rep.jacobian_calls += self.m;
+                let mut unused = 0;
+                match self.sweep(problem, y, true, &mut unused) {
+                    Ok(_) => self.phase = PHASE_ASSEMBLED,
+                    Err(fail) => {
+                        if let EvalFail::Problem(e) = fail {
+                            rep.problem_error = Some(e);
+                        }
+                        return Ok(self.restore_and_finish(
+                            problem,
+                            y,
+                            &mut rep,
+                            BvpStatus::NonFinite,
+                        ));
+                    }
                 }
-                Err(FactorError::NonFinite) => {
-                    return Ok(self.restore_and_finish(problem, y, &mut rep, BvpStatus::NonFinite))
+                self.phase = PHASE_FACTORED;
+                match self.factor_and_solve() {
+                    Ok(()) => self.phase = PHASE_STEPPED,
+                    Err(FactorError::Singular) => {
+                        return Ok(self.restore_and_finish(
+                            problem,
+                            y,
+                            &mut rep,
+                            BvpStatus::SingularJacobian,
+                        ))
+                    }
+                    Err(FactorError::NonFinite) => {
+                        return Ok(self.restore_and_finish(
+                            problem,
+                            y,
+                            &mut rep,
+                            BvpStatus::NonFinite,
+                        ))
+                    }
                 }
             }
             // Scaled step size and the uniform shortening for max_step.
@@ -590,6 +612,19 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                         return Ok(rep);
                     }
                     self.backup(y);
+                }
+                None if reuse && !small => {
+                    // The stale Jacobian's step failed: back to the accepted iterate, fresh Jacobian.
+                    self.restore(y);
+                    if self.eval(problem, y, &mut rep).is_none() {
+                        return Ok(self.restore_and_finish(
+                            problem,
+                            y,
+                            &mut rep,
+                            BvpStatus::NonFinite,
+                        ));
+                    }
+                    since_fresh = usize::MAX;
                 }
                 None => {
                     let status = if small {

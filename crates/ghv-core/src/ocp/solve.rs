@@ -125,6 +125,15 @@ pub fn default_bvp_settings() -> BvpSettings<NY> {
     }
 }
 
+/// Newton settings for warm re-solves (guidance re-plans): chord iterations reuse the first
+/// Jacobian's factorization while the residual keeps falling.
+pub fn warm_bvp_settings() -> BvpSettings<NY> {
+    BvpSettings {
+        chord_iterations: 4,
+        ..default_bvp_settings()
+    }
+}
+
 /// Caller-owned storage for ascent solves with up to `CAP - 1` grid intervals.
 ///
 /// # Memory
