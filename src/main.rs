@@ -2,20 +2,25 @@
 //!
 //! ```text
 //! ghv solve [SCENARIO.toml] [--json] [--csv FILE]
+//! ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop]
 //! ```
-//! Exit codes: 0 converged, 1 the solve failed (reason on stderr), 2 invalid scenario or usage.
+//! Exit codes of `solve`: 0 converged, 1 the solve failed (reason on stderr), 2 invalid scenario
+//! or usage. Of `simulate`: 0 the run completed (whether or not the targets are met), 1 it could
+//! not complete (nominal plan failed, a model left its envelope), 2 invalid scenario or usage.
 
 use ghv_guidance::plan::{PlanError, Planner, Solution};
+use ghv_guidance::sim::{SimError, SimResult};
 use ghv_guidance::Scenario;
 use std::io::Write;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: ghv solve [SCENARIO.toml] [--json] [--csv FILE]";
+const USAGE: &str = "usage: ghv solve [SCENARIO.toml] [--json] [--csv FILE]\n       ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("solve") => solve(&args[1..]),
+        Some("simulate") => simulate(&args[1..]),
         Some("-h") | Some("--help") | Some("help") => {
             println!("{USAGE}");
             ExitCode::SUCCESS
@@ -187,5 +192,124 @@ fn print_summary(sc: &Scenario, s: &Solution) {
         s.start,
         s.intervals,
         s.solve_time_ms
+    );
+}
+
+fn simulate(args: &[String]) -> ExitCode {
+    let open_loop = args.iter().any(|a| a == "--open-loop");
+    let rest: Vec<String> = args
+        .iter()
+        .filter(|a| *a != "--open-loop")
+        .cloned()
+        .collect();
+    let opts = match parse(&rest) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("ghv: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    let sc = match load(&opts.file) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let res = match ghv_guidance::sim::simulate(&sc, open_loop) {
+        Ok(r) => r,
+        Err(SimError::Plan(PlanError::Scenario(e))) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Some(path) = &opts.csv {
+        if let Err(e) = write_sim_csv(&res, path) {
+            eprintln!("ghv: cannot write {path}: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    if opts.json {
+        match serde_json::to_string(&res) {
+            Ok(s) => println!("{s}"),
+            Err(e) => {
+                eprintln!("ghv: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        print_sim_summary(&sc, &res);
+    }
+    ExitCode::SUCCESS
+}
+
+/// Writes the simulation histories as CSV, one row per output time.
+fn write_sim_csv(r: &SimResult, path: &str) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let names = ghv_guidance::sim::HISTORY_NAMES;
+    writeln!(f, "{}", names.join(","))?;
+    let n = r.histories["time_s"].len();
+    for i in 0..n {
+        let row: Vec<String> = names
+            .iter()
+            .map(|k| format!("{}", r.histories[*k][i]))
+            .collect();
+        writeln!(f, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+fn print_sim_summary(sc: &Scenario, r: &SimResult) {
+    let t = &sc.target;
+    println!(
+        "ghv simulate ({}): {}",
+        r.mode,
+        r.name.as_deref().unwrap_or("scenario")
+    );
+    println!(
+        "  target    {:>10.0} ft  {:>8.0} ft/s  {:>6.2} deg incl  {:>6.2} deg fpa",
+        t.altitude_ft, t.speed_ft_s, t.inclination_deg, t.flight_path_deg
+    );
+    println!("  {:<28} {}", "targets met", r.targets_met);
+    println!(
+        "  {:<28} {:.2} (plan {:.2})",
+        "final time (s)", r.final_time_s, r.plan_final_time_s
+    );
+    println!(
+        "  {:<28} {:.1} (plan {:.1})",
+        "final weight (lb)", r.final_weight_lb, r.plan_final_weight_lb
+    );
+    println!(
+        "  {:<28} {:.1} ({:+.1})",
+        "final altitude (ft)", r.final_altitude_ft, r.altitude_error_ft
+    );
+    println!(
+        "  {:<28} {:.2} ({:+.2})",
+        "final inertial speed (ft/s)", r.final_inertial_speed_ft_s, r.speed_error_ft_s
+    );
+    println!(
+        "  {:<28} {:.4} ({:+.4})",
+        "final inclination (deg)", r.final_inclination_deg, r.inclination_error_deg
+    );
+    println!(
+        "  {:<28} {:.4} ({:+.4})",
+        "final flight path (deg)", r.final_flight_path_deg, r.flight_path_error_deg
+    );
+    println!(
+        "  {:<28} {:.2} / {:.2}",
+        "alpha min / max (deg)", r.min_alpha_deg, r.max_alpha_deg
+    );
+    println!("  {:<28} {:.1}", "max qbar (psf)", r.max_qbar_psf);
+    println!(
+        "  {:<28} {:.3} / {:.3}",
+        "min throttle phi_t / eta", r.min_throttle, r.min_eta
+    );
+    println!(
+        "  {:<28} {} ({} failed), median {:.1} ms, max {:.1} ms",
+        "re-plans", r.replans, r.replan_failures, r.replan_ms_median, r.replan_ms_max
     );
 }

@@ -3,8 +3,11 @@
 //! re-planning cycle, the dynamic-pressure throttle law and the closed-loop simulation.
 #![deny(missing_docs)]
 
+pub mod guidance;
 pub mod plan;
 pub mod scenario;
+pub mod sim;
+pub mod throttle;
 
 pub use ghv_core;
 pub use plan::{PlanError, Planner, Solution};

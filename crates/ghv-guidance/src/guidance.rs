@@ -1,0 +1,385 @@
+//! The guidance cycle (Sec. 7.2): every cycle the rest of the ascent is re-planned warm from the
+//! previous plan moved to the vehicle's current state, and the plan's first attitude commanded.
+//!
+//! - Warm start: the last good plan resampled onto the remaining time window
+//!   ([`AscentWorkspace::resample`] by the time elapsed since it started), the initial state
+//!   replaced by the measured one (mass nondimensional by the initial mass m0 of the scenario:
+//!   m0 and the scales stay fixed for the whole flight), one Newton solve with the local control
+//!   search from the previous plan's controls.
+//! - Free final time until `freeze_tf_s` to go (by the last plan), then the final time is held:
+//!   fixed-final-time solves for the remaining time. In the last `open_loop_last_s` no re-plan:
+//!   the last plan's controls are flown interpolated in time.
+//! - A failed re-plan (Newton not converged within its iteration cap, a model error, a
+//!   non-finite or non-positive final time) never reaches the vehicle: the last good plan keeps
+//!   being flown (interpolated in time), the failure is counted and the next cycle tries again.
+
+use crate::plan::CAP;
+use ghv_core::dynamics::{Environment, Models};
+use ghv_core::ocp::solve::{default_bvp_settings, AscentWorkspace, Node};
+use ghv_core::ocp::{
+    optimal_control, split, Ascent, ControlSearch, ControlSolution, OcpSettings, Target, I_TF,
+};
+use ghv_core::units::Scales;
+use ghv_core::Error;
+use serde::Serialize;
+
+/// An attitude command (radians): angle of attack and roll about the relative velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Attitude {
+    /// Angle of attack (rad).
+    pub alpha: f64,
+    /// Roll (rad).
+    pub roll: f64,
+}
+
+/// A plan's attitude history: node 0's optimal control, the interval midpoints' and the final
+/// node's, at absolute times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanCommands {
+    /// Absolute times (s), increasing.
+    pub times_s: Vec<f64>,
+    /// Angles of attack (rad).
+    pub alpha: Vec<f64>,
+    /// Rolls (rad).
+    pub roll: Vec<f64>,
+}
+
+impl PlanCommands {
+    /// The attitude at absolute time `t_s`, linear in time (roll by the shorter way), held outside.
+    pub fn at(&self, t_s: f64) -> Attitude {
+        let n = self.times_s.len();
+        if t_s <= self.times_s[0] {
+            return Attitude {
+                alpha: self.alpha[0],
+                roll: self.roll[0],
+            };
+        }
+        if t_s >= self.times_s[n - 1] {
+            return Attitude {
+                alpha: self.alpha[n - 1],
+                roll: self.roll[n - 1],
+            };
+        }
+        // Binary search for the interval.
+        let mut lo = 0;
+        let mut hi = n - 1;
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if self.times_s[mid] <= t_s {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let w = (t_s - self.times_s[lo]) / (self.times_s[hi] - self.times_s[lo]);
+        let dr = ghv_core::ocp::control::wrap(self.roll[hi] - self.roll[lo]);
+        Attitude {
+            alpha: self.alpha[lo] + w * (self.alpha[hi] - self.alpha[lo]),
+            roll: ghv_core::ocp::control::wrap(self.roll[lo] + w * dr),
+        }
+    }
+}
+
+/// A converged plan: the nodes and controls, when it started, and its commands.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Absolute time the plan starts (s).
+    pub start_s: f64,
+    /// Its duration (nondimensional).
+    pub tf: f64,
+    /// Grid intervals.
+    pub m: usize,
+    /// Node vectors.
+    pub nodes: Vec<Node>,
+    /// Controls (M midpoints then the final node).
+    pub controls: Vec<ControlSolution>,
+    /// The first command (node 0's optimal control).
+    pub first: Attitude,
+    /// The attitude history.
+    pub commands: PlanCommands,
+    /// Final mass (nondimensional) the plan predicts.
+    pub final_mass: f64,
+}
+
+impl Plan {
+    /// Absolute end time (s).
+    pub fn end_s(&self, scales: &Scales) -> f64 {
+        self.start_s + scales.time_s(self.tf)
+    }
+}
+
+/// One guidance cycle's re-plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleRecord {
+    /// Absolute time of the cycle (s).
+    pub time_s: f64,
+    /// "converged" or why it failed.
+    pub status: String,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Wall time (ms).
+    pub wall_ms: f64,
+    /// Free final time (true) or held (false).
+    pub free_final_time: bool,
+    /// Time to go of the plan flown after the cycle (s).
+    pub time_to_go_s: f64,
+    /// Final weight that plan predicts (lb).
+    pub predicted_weight_lb: f64,
+}
+
+/// Guidance settings (interface units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuidanceSettings {
+    /// Free final time while more than this is left (s).
+    pub freeze_tf_s: f64,
+    /// No re-plan when less than this is left (s).
+    pub open_loop_last_s: f64,
+    /// Grid intervals of the re-plans.
+    pub m: usize,
+}
+
+/// The re-planning guidance: owns the workspace and the last good plan.
+pub struct Guidance {
+    ws: Box<AscentWorkspace<CAP>>,
+    /// The planning problem (models, scales, target, control bounds); `x0` is overwritten.
+    pub env: Environment,
+    /// Terminal conditions.
+    pub target: Target,
+    /// OCP settings of re-plans (local control search).
+    pub settings: OcpSettings,
+    /// Cycle settings.
+    pub cfg: GuidanceSettings,
+    /// The plan being flown.
+    pub plan: Plan,
+}
+
+/// Builds a plan's commands from the workspace solution.
+fn make_plan(
+    models: &Models<'_>,
+    env: &Environment,
+    settings: &OcpSettings,
+    ws: &AscentWorkspace<CAP>,
+    start_s: f64,
+) -> Result<Plan, Error> {
+    let m = ws.m;
+    let nodes: Vec<Node> = ws.nodes[..=m].to_vec();
+    let controls: Vec<ControlSolution> = ws.controls[..=m].to_vec();
+    let tf = nodes[m][I_TF];
+    if !(tf.is_finite() && tf > 0.0) {
+        return Err(Error::Invalid {
+            what: "plan final time is not positive",
+        });
+    }
+    let y0: [f64; ghv_core::ocp::NY] = core::array::from_fn(|i| nodes[0][i]);
+    let (x, p) = split(&y0);
+    let c0 = optimal_control(models, env, settings, &x, &p, controls[0].roll)?;
+    let tf_s = env.scales.time_s(tf);
+    let mut times = Vec::with_capacity(m + 2);
+    let mut alpha = Vec::with_capacity(m + 2);
+    let mut roll = Vec::with_capacity(m + 2);
+    times.push(start_s);
+    alpha.push(c0.alpha);
+    roll.push(c0.roll);
+    for (k, c) in controls.iter().enumerate().take(m) {
+        times.push(start_s + tf_s * (k as f64 + 0.5) / m as f64);
+        alpha.push(c.alpha);
+        roll.push(c.roll);
+    }
+    times.push(start_s + tf_s);
+    alpha.push(controls[m].alpha);
+    roll.push(controls[m].roll);
+    for v in alpha.iter().chain(roll.iter()) {
+        if !v.is_finite() {
+            return Err(Error::NonFinite {
+                what: "plan control",
+            });
+        }
+    }
+    Ok(Plan {
+        start_s,
+        tf,
+        m,
+        final_mass: nodes[m][6],
+        nodes,
+        controls,
+        first: Attitude {
+            alpha: c0.alpha,
+            roll: c0.roll,
+        },
+        commands: PlanCommands {
+            times_s: times,
+            alpha,
+            roll,
+        },
+    })
+}
+
+/// What a cycle decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Decision {
+    /// A new plan: hold its first command until the next cycle.
+    Hold(Attitude),
+    /// Fly the current plan interpolated in time (open-loop phase or after a failure).
+    Interpolate,
+}
+
+impl Guidance {
+    /// Guidance from a converged nominal solution's nodes (e.g. [`crate::Planner::solve`]):
+    /// one warm Newton solve (global control search) fills the controls.
+    pub fn new(
+        models: &Models<'_>,
+        env: Environment,
+        x0: [f64; 7],
+        target: Target,
+        settings: OcpSettings,
+        cfg: GuidanceSettings,
+        nodes: &[[f64; ghv_core::ocp::NY]],
+    ) -> Result<Self, Error> {
+        let mut ws = AscentWorkspace::<CAP>::new_boxed();
+        let m_old = nodes.len().saturating_sub(1);
+        if m_old == 0 || m_old >= CAP || cfg.m == 0 || cfg.m >= CAP {
+            return Err(Error::Capacity {
+                what: "ascent grid intervals",
+                needed: m_old.max(cfg.m),
+                capacity: CAP - 1,
+            });
+        }
+        for (k, n) in nodes.iter().enumerate() {
+            ws.nodes[k] = Node::from_column_slice(n);
+        }
+        ws.m = m_old;
+        if cfg.m != m_old {
+            ws.resample(cfg.m, 0.0)?;
+        }
+        let global = OcpSettings {
+            control_search: ControlSearch::Global,
+            free_final_time: true,
+            ..settings
+        };
+        let a = Ascent {
+            models: *models,
+            env,
+            x0,
+            target,
+            settings: global,
+            fixed_tf: 0.0,
+        };
+        let r = ws.solve(&a, &default_bvp_settings())?;
+        if !r.converged() {
+            return Err(Error::Invalid {
+                what: "the nominal plan does not re-converge",
+            });
+        }
+        let plan = make_plan(models, &env, &global, &ws, 0.0)?;
+        let settings = OcpSettings {
+            control_search: ControlSearch::Local,
+            ..settings
+        };
+        Ok(Self {
+            ws,
+            env,
+            target,
+            settings,
+            cfg,
+            plan,
+        })
+    }
+
+    /// Time to go of the current plan at absolute time `t_s` (s).
+    pub fn time_to_go_s(&self, t_s: f64) -> f64 {
+        self.plan.end_s(&self.env.scales) - t_s
+    }
+
+    /// One guidance cycle at absolute time `t_s` with the measured state `x` (nondimensional,
+    /// mass by m0). Returns the decision and, when a re-plan was tried, its record.
+    pub fn cycle(
+        &mut self,
+        models: &Models<'_>,
+        t_s: f64,
+        x: &[f64; 7],
+    ) -> (Decision, Option<CycleRecord>) {
+        let scales = self.env.scales;
+        let to_go = self.time_to_go_s(t_s);
+        if to_go <= self.cfg.open_loop_last_s {
+            return (Decision::Interpolate, None);
+        }
+        let free = to_go > self.cfg.freeze_tf_s;
+        let wall = std::time::Instant::now();
+        let result = self.replan(models, t_s, x, free, to_go);
+        let wall_ms = wall.elapsed().as_secs_f64() * 1e3;
+        match result {
+            Ok((plan, iterations)) => {
+                let first = plan.first;
+                self.plan = plan;
+                let rec = CycleRecord {
+                    time_s: t_s,
+                    status: "converged".into(),
+                    iterations,
+                    wall_ms,
+                    free_final_time: free,
+                    time_to_go_s: self.time_to_go_s(t_s),
+                    predicted_weight_lb: scales.weight_lb(self.plan.final_mass),
+                };
+                (Decision::Hold(first), Some(rec))
+            }
+            Err((status, iterations)) => {
+                let rec = CycleRecord {
+                    time_s: t_s,
+                    status,
+                    iterations,
+                    wall_ms,
+                    free_final_time: free,
+                    time_to_go_s: self.time_to_go_s(t_s),
+                    predicted_weight_lb: scales.weight_lb(self.plan.final_mass),
+                };
+                (Decision::Interpolate, Some(rec))
+            }
+        }
+    }
+
+    fn replan(
+        &mut self,
+        models: &Models<'_>,
+        t_s: f64,
+        x: &[f64; 7],
+        free: bool,
+        to_go_s: f64,
+    ) -> Result<(Plan, usize), (String, usize)> {
+        let p = &self.plan;
+        let m = p.m;
+        self.ws.nodes[..=m].copy_from_slice(&p.nodes);
+        self.ws.controls[..=m].copy_from_slice(&p.controls);
+        self.ws.m = m;
+        let elapsed = self.env.scales.time(t_s - p.start_s);
+        self.ws
+            .resample(self.cfg.m, elapsed)
+            .map_err(|e| (format!("resample: {e}"), 0))?;
+        let mut settings = self.settings;
+        settings.free_final_time = free;
+        let fixed_tf = self.env.scales.time(to_go_s);
+        if !free {
+            let mm = self.ws.m;
+            for n in self.ws.nodes[..=mm].iter_mut() {
+                n[I_TF] = fixed_tf;
+            }
+        }
+        let a = Ascent {
+            models: *models,
+            env: self.env,
+            x0: *x,
+            target: self.target,
+            settings,
+            fixed_tf: if free { 0.0 } else { fixed_tf },
+        };
+        let r = self
+            .ws
+            .solve(&a, &default_bvp_settings())
+            .map_err(|e| (format!("error: {e}"), 0))?;
+        if !r.converged() {
+            return Err((format!("{:?}", r.status), r.iterations));
+        }
+        let plan = make_plan(models, &self.env, &settings, &self.ws, t_s)
+            .map_err(|e| (format!("invalid plan: {e}"), r.iterations))?;
+        Ok((plan, r.iterations))
+    }
+}
