@@ -1,0 +1,90 @@
+"""``python -m ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--plot FILE]``: the ``ghv`` CLI.
+
+Exit codes as ``ghv solve``: 0 converged, 1 the solve failed (reason on stderr), 2 invalid
+scenario or usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import List, Optional
+
+import ghv
+
+
+def _summary(sc: "ghv.Scenario", s: "ghv.Solution") -> str:
+    d = sc.to_dict()
+    i, t = d["initial"], d["target"]
+    lines = [
+        f"ghv solve: {s.name or 'scenario'}",
+        f"  initial   {i['altitude_ft']:>10.0f} ft  {i['speed_ft_s']:>8.0f} ft/s  "
+        f"{i['weight_lb']:>9.0f} lb",
+        f"  target    {t['altitude_ft']:>10.0f} ft  {t['speed_ft_s']:>8.0f} ft/s  "
+        f"{t['inclination_deg']:>6.2f} deg incl  {t['flight_path_deg']:>6.2f} deg fpa",
+        f"  {'status':<28} {s.status}",
+    ]
+    rows = [
+        ("final time (s)", f"{s.final_time_s:.2f}"),
+        ("final weight (lb)", f"{s.final_weight_lb:.1f}"),
+        ("final altitude (ft)", f"{s.final_altitude_ft:.1f}"),
+        ("final inertial speed (ft/s)", f"{s.final_inertial_speed_ft_s:.2f}"),
+        ("final inclination (deg)", f"{s.final_inclination_deg:.4f}"),
+        ("final flight path (deg)", f"{s.final_flight_path_deg:.4f}"),
+        ("alpha min / max (deg)", f"{s.min_alpha_deg:.2f} / {s.max_alpha_deg:.2f}"),
+        ("max bank (deg)", f"{s.max_bank_deg:.1f}"),
+        ("max qbar (psf)", f"{s.max_qbar_psf:.0f}"),
+        (
+            "Newton iterations",
+            f"{s.newton_iterations} ({s.continuation_steps} continuation steps, {s.start} start),"
+            f" M = {s.intervals}, {s.solve_time_ms:.0f} ms",
+        ),
+    ]
+    lines += [f"  {name:<28} {value}" for name, value in rows]
+    return "\n".join(lines)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # usage errors exit 2, as the CLI
+        self.print_usage(sys.stderr)
+        print(f"ghv: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = _Parser(prog="python -m ghv", description="Fuel-optimal GHAME ascent (the ghv CLI).")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("solve", help="solve a scenario (default: the nominal case)")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file")
+    p.add_argument("--json", action="store_true", help="print the solution as JSON")
+    p.add_argument("--csv", metavar="FILE", help="write the node histories as CSV")
+    p.add_argument("--plot", metavar="FILE", help="write the figure set (PNG/SVG/PDF)")
+    args = parser.parse_args(argv)
+
+    try:
+        sc = ghv.Scenario.from_file(args.scenario) if args.scenario else ghv.Scenario.nominal()
+    except (ghv.ScenarioError, OSError) as e:
+        print(f"ghv: {e}", file=sys.stderr)
+        return 2
+    try:
+        sol = ghv.solve(sc)
+    except ghv.ScenarioError as e:
+        print(f"ghv: {e}", file=sys.stderr)
+        return 2
+    except ghv.ConvergenceError as e:
+        print(f"ghv: {e}", file=sys.stderr)
+        return 1
+    try:
+        if args.csv:
+            sol.to_csv(args.csv)
+        if args.plot:
+            ghv.plot([sol], args.plot)
+    except (OSError, ImportError) as e:
+        print(f"ghv: {e}", file=sys.stderr)
+        return 1
+    print(sol.to_json() if args.json else _summary(sc, sol))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

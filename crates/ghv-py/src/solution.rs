@@ -1,0 +1,309 @@
+//! `ghv.Solution`, `ghv.solve` and `ghv.solve_many`.
+
+use crate::errors::{to_exception, value_error, Error};
+use crate::scenario::Scenario;
+use ghv_guidance::{PlanError, Planner, Scenario as CoreScenario, Solution as CoreSolution};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// A solved fuel-optimal ascent: the summary of `ghv solve --json`, the node histories and what
+/// a warm start needs.
+#[pyclass(name = "Solution", module = "ghv", frozen)]
+pub struct Solution {
+    /// The solution (shared: a warm start borrows it across the GIL release).
+    pub inner: Arc<CoreSolution>,
+    /// The scenario solved.
+    pub scenario: CoreScenario,
+}
+
+#[pymethods]
+impl Solution {
+    /// Scenario name.
+    #[getter]
+    fn name(&self) -> Option<String> {
+        self.inner.name.clone()
+    }
+    /// The solve converged (always true for a returned solution).
+    #[getter]
+    fn converged(&self) -> bool {
+        self.inner.converged
+    }
+    /// Newton status of the last solve.
+    #[getter]
+    fn status(&self) -> String {
+        self.inner.status.clone()
+    }
+    /// Final time (s).
+    #[getter]
+    fn final_time_s(&self) -> f64 {
+        self.inner.final_time_s
+    }
+    /// Final weight (lb).
+    #[getter]
+    fn final_weight_lb(&self) -> f64 {
+        self.inner.final_weight_lb
+    }
+    /// Final altitude (ft).
+    #[getter]
+    fn final_altitude_ft(&self) -> f64 {
+        self.inner.final_altitude_ft
+    }
+    /// Final inertial speed (ft/s).
+    #[getter]
+    fn final_inertial_speed_ft_s(&self) -> f64 {
+        self.inner.final_inertial_speed_ft_s
+    }
+    /// Final orbital inclination (deg).
+    #[getter]
+    fn final_inclination_deg(&self) -> f64 {
+        self.inner.final_inclination_deg
+    }
+    /// Final inertial flight-path angle (deg).
+    #[getter]
+    fn final_flight_path_deg(&self) -> f64 {
+        self.inner.final_flight_path_deg
+    }
+    /// Largest angle of attack over the nodes (deg).
+    #[getter]
+    fn max_alpha_deg(&self) -> f64 {
+        self.inner.max_alpha_deg
+    }
+    /// Smallest angle of attack over the nodes (deg).
+    #[getter]
+    fn min_alpha_deg(&self) -> f64 {
+        self.inner.min_alpha_deg
+    }
+    /// Largest dynamic pressure over the nodes (psf).
+    #[getter]
+    fn max_qbar_psf(&self) -> f64 {
+        self.inner.max_qbar_psf
+    }
+    /// Largest |bank| over the nodes (deg).
+    #[getter]
+    fn max_bank_deg(&self) -> f64 {
+        self.inner.max_bank_deg
+    }
+    /// Newton iterations over all solves (continuation included).
+    #[getter]
+    fn newton_iterations(&self) -> usize {
+        self.inner.newton_iterations
+    }
+    /// Continuation steps taken.
+    #[getter]
+    fn continuation_steps(&self) -> usize {
+        self.inner.continuation_steps
+    }
+    /// How the solve started: "cold" or "warm".
+    #[getter]
+    fn start(&self) -> String {
+        self.inner.start.clone()
+    }
+    /// Wall time of the solve (ms).
+    #[getter]
+    fn solve_time_ms(&self) -> f64 {
+        self.inner.solve_time_ms
+    }
+    /// Grid intervals M (the histories have M + 1 nodes).
+    #[getter]
+    fn intervals(&self) -> usize {
+        self.inner.intervals
+    }
+    /// Largest |dH/dalpha| over the nodes where alpha is interior (optimality check).
+    #[getter]
+    fn max_abs_dh_dalpha(&self) -> f64 {
+        self.inner.max_abs_dh_dalpha
+    }
+    /// The scenario solved.
+    #[getter]
+    fn scenario(&self) -> Scenario {
+        Scenario {
+            inner: self.scenario.clone(),
+        }
+    }
+
+    /// Node histories: a dict of 1-D float64 arrays (M + 1 nodes), keyed like the JSON histories
+    /// (`time_s`, `altitude_ft`, `inertial_speed_ft_s`, `alpha_deg`, `qbar_psf`, `weight_lb`, ...).
+    #[getter]
+    fn histories<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.inner.histories {
+            d.set_item(k, PyArray1::from_slice(py, v))?;
+        }
+        Ok(d)
+    }
+
+    /// The solution as `ghv solve --json` prints it.
+    fn to_json(&self) -> PyResult<String> {
+        serde_json::to_string(&*self.inner).map_err(|e| value_error(e.to_string()).into())
+    }
+
+    /// The JSON of `ghv solve --json` as a dict (histories as lists).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?.call_method1("loads", (self.to_json()?,))
+    }
+
+    /// Writes the histories as CSV, one row per node, `time_s` first (as `ghv solve --csv`).
+    fn to_csv(&self, path: PathBuf) -> PyResult<()> {
+        write_csv(&self.inner, &path).map_err(|e| Error::Io(path.display().to_string(), e).into())
+    }
+
+    fn __repr__(&self) -> String {
+        let s = &*self.inner;
+        let name = match &s.name {
+            Some(n) => format!("{n:?}: "),
+            None => String::new(),
+        };
+        format!(
+            "<ghv.Solution {name}{} after {:.2} s, {:.1} lb, {:.0} ft, {:.1} ft/s, {:.3} deg incl, {:.3} deg fpa; \
+             alpha {:.2}..{:.2} deg, max qbar {:.0} psf; M = {}, {} start, {} Newton iterations, {:.0} ms>",
+            s.status,
+            s.final_time_s,
+            s.final_weight_lb,
+            s.final_altitude_ft,
+            s.final_inertial_speed_ft_s,
+            s.final_inclination_deg,
+            s.final_flight_path_deg,
+            s.min_alpha_deg,
+            s.max_alpha_deg,
+            s.max_qbar_psf,
+            s.intervals,
+            s.start,
+            s.newton_iterations,
+            s.solve_time_ms
+        )
+    }
+}
+
+/// The CSV of `ghv solve --csv` (src/main.rs writes the same format).
+fn write_csv(sol: &CoreSolution, path: &std::path::Path) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut order: Vec<&str> = vec!["time_s"];
+    order.extend(
+        sol.histories
+            .keys()
+            .map(String::as_str)
+            .filter(|k| *k != "time_s"),
+    );
+    writeln!(f, "{}", order.join(","))?;
+    let n = sol.histories.get("time_s").map_or(0, Vec::len);
+    for i in 0..n {
+        let row: Vec<String> = order
+            .iter()
+            .map(|k| format!("{}", sol.histories[*k][i]))
+            .collect();
+        writeln!(f, "{}", row.join(","))?;
+    }
+    f.flush()
+}
+
+/// The scenario of an argument, with the `nodes` override.
+fn scenario_arg(
+    arg: Option<&Bound<'_, PyAny>>,
+    nodes: Option<usize>,
+) -> Result<CoreScenario, Error> {
+    let mut sc = Scenario::from_arg(arg)?;
+    if nodes.is_some() {
+        sc.solver.nodes = nodes;
+        sc.validate()?;
+    }
+    Ok(sc)
+}
+
+/// Solves a scenario for the fuel-optimal ascent.
+///
+/// `scenario` is a `Scenario`, a TOML file path or TOML text (default: the nominal case);
+/// `nodes` overrides the grid intervals M (default 100); `warm_start` is a previous solution
+/// of a neighbouring scenario to continue from. The GIL is released while the solver runs.
+/// Raises `ScenarioError` for a bad scenario and `ConvergenceError` when the solve fails.
+#[pyfunction]
+#[pyo3(signature = (scenario=None, *, nodes=None, warm_start=None))]
+pub fn solve(
+    py: Python<'_>,
+    scenario: Option<&Bound<'_, PyAny>>,
+    nodes: Option<usize>,
+    warm_start: Option<PyRef<'_, Solution>>,
+) -> PyResult<Solution> {
+    let sc = scenario_arg(scenario, nodes)?;
+    let warm = warm_start.map(|w| Arc::clone(&w.inner));
+    let result = py.detach(|| Planner::new().solve(&sc, warm.as_deref()));
+    let sol = result.map_err(Error::from)?;
+    Ok(Solution {
+        inner: Arc::new(sol),
+        scenario: sc,
+    })
+}
+
+/// Solves many scenarios in parallel on Rust threads (one planner each), for sweeps.
+///
+/// Returns a list in the order of `scenarios`: a `Solution` for each solve that converged and
+/// the exception (`ConvergenceError`, ...) for each that did not; nothing is raised for a
+/// failed solve. A bad scenario raises `ScenarioError` before any solve starts. `threads`
+/// defaults to the number of CPUs (at most one per scenario).
+#[pyfunction]
+#[pyo3(signature = (scenarios, *, threads=None, nodes=None))]
+pub fn solve_many(
+    py: Python<'_>,
+    scenarios: &Bound<'_, PyAny>,
+    threads: Option<usize>,
+    nodes: Option<usize>,
+) -> PyResult<Vec<Py<PyAny>>> {
+    let mut list = Vec::new();
+    for item in scenarios.try_iter()? {
+        list.push(scenario_arg(Some(&item?), nodes)?);
+    }
+    if threads == Some(0) {
+        return Err(value_error("threads must be at least 1").into());
+    }
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.unwrap_or(cpus).min(list.len()).max(1);
+    let results = py.detach(|| run_parallel(&list, threads));
+    list.into_iter()
+        .zip(results)
+        .map(|(sc, r)| match r {
+            Ok(sol) => Solution {
+                inner: Arc::new(sol),
+                scenario: sc,
+            }
+            .into_pyobject(py)
+            .map(|b| b.into_any().unbind()),
+            Err(e) => Ok(to_exception(py, Error::from(e))),
+        })
+        .collect()
+}
+
+/// Solves `list` on `threads` threads taking the next scenario from a shared counter.
+fn run_parallel(list: &[CoreScenario], threads: usize) -> Vec<Result<CoreSolution, PlanError>> {
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<Result<CoreSolution, PlanError>>>> =
+        list.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                let mut planner = Planner::new();
+                for i in std::iter::repeat_with(|| next.fetch_add(1, Ordering::Relaxed))
+                    .take_while(|&i| i < list.len())
+                {
+                    let r = planner.solve(&list[i], None);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(r);
+                    }
+                }
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner().ok().flatten().unwrap_or_else(|| {
+                Err(PlanError::Model(ghv_core::Error::Invalid {
+                    what: "solver thread panicked",
+                }))
+            })
+        })
+        .collect()
+}
