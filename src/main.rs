@@ -21,6 +21,7 @@ fn main() -> ExitCode {
     match args.first().map(String::as_str) {
         Some("solve") => solve(&args[1..]),
         Some("simulate") => simulate(&args[1..]),
+        Some("regenerate-seed") => regenerate_seed(&args[1..]),
         Some("-h") | Some("--help") | Some("help") => {
             println!("{USAGE}");
             ExitCode::SUCCESS
@@ -32,10 +33,32 @@ fn main() -> ExitCode {
     }
 }
 
+/// `ghv regenerate-seed FILE`: recompute the stored nominal solution by the cold-start chain.
+fn regenerate_seed(args: &[String]) -> ExitCode {
+    let Some(path) = args.first() else {
+        eprintln!("usage: ghv regenerate-seed FILE");
+        return ExitCode::from(2);
+    };
+    match ghv_guidance::plan::regenerate_seed_source() {
+        Ok(src) => match std::fs::write(path, src) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("ghv: cannot write {path}: {e}");
+                ExitCode::from(1)
+            }
+        },
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
 struct Opts {
     file: Option<String>,
     json: bool,
     csv: Option<String>,
+    verbose: bool,
 }
 
 fn parse(args: &[String]) -> Result<Opts, String> {
@@ -43,11 +66,13 @@ fn parse(args: &[String]) -> Result<Opts, String> {
         file: None,
         json: false,
         csv: None,
+        verbose: false,
     };
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--json" => o.json = true,
+            "--verbose" | "-v" => o.verbose = true,
             "--csv" => o.csv = Some(it.next().ok_or("--csv needs a file name")?.clone()),
             s if s.starts_with('-') => return Err(format!("unknown option {s}")),
             s => {
@@ -88,6 +113,7 @@ fn solve(args: &[String]) -> ExitCode {
         }
     };
     let mut planner = Planner::new();
+    planner.verbose = opts.verbose;
     let sol = match planner.solve(&sc, None) {
         Ok(s) => s,
         Err(PlanError::Scenario(e)) => {

@@ -14,6 +14,7 @@
 
 pub mod control;
 pub mod guess;
+pub mod seed;
 pub mod solve;
 
 use crate::ad::{v3, Dual, Jet};

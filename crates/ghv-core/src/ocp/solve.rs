@@ -170,6 +170,10 @@ pub struct ContinuationReport {
     pub newton_iterations: usize,
     /// The last Newton report.
     pub last: BvpReport,
+    /// The end was reached only by tracking a local maximum of H (see
+    /// [`ContinuationSettings::local_fallback`]) and the global-search solve from there did
+    /// not converge: an extremal that may violate the strong maximum principle somewhere.
+    pub local_extremal: bool,
 }
 
 /// Step control of a continuation.
@@ -189,6 +193,10 @@ pub struct ContinuationSettings {
     /// a switch of the optimal control between two maxima of H is a jump that small steps
     /// cannot cross but a larger one can step over.
     pub leap_after: usize,
+    /// When the step falls below `min_step`, continue with the local control search (follow the
+    /// current maximum of H through a point where another maximum overtakes it) and, at the end,
+    /// try the global search from there.
+    pub local_fallback: bool,
     /// Newton settings of each step.
     pub newton: BvpSettings<NY>,
 }
@@ -202,6 +210,7 @@ impl Default for ContinuationSettings {
             max_steps: 60,
             easy_iterations: 8,
             leap_after: 3,
+            local_fallback: true,
             newton: BvpSettings {
                 max_iterations: 15,
                 ..default_bvp_settings()
@@ -275,7 +284,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             failures: 0,
             newton_iterations: 0,
             last: BvpReport::new(BvpStatus::Converged),
+            local_extremal: false,
         };
+        let mut local = false;
         let mut s = 0.0;
         let mut ds = cs.first_step;
         let mut s_prev = f64::NAN; // parameter of prev[1] (the solution before the current)
@@ -294,7 +305,10 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             } else {
                 self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
             }
-            let a = path(s_next)?;
+            let mut a = path(s_next)?;
+            if local {
+                a.settings.control_search = ControlSearch::Local;
+            }
             let r = self.solve(&a, &cs.newton)?;
             rep.newton_iterations += r.iterations;
             rep.last = r;
@@ -310,6 +324,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                 rep.reached = s;
                 if s >= 1.0 {
                     rep.converged = true;
+                    if local {
+                        self.global_polish(&path(1.0)?, cs, &mut rep)?;
+                    }
                     return Ok(rep);
                 }
                 ds_good = ds;
@@ -328,6 +345,13 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                     ds *= 0.5;
                 }
                 if ds < cs.min_step {
+                    if cs.local_fallback && !local {
+                        local = true;
+                        ds = ds_good;
+                        fails_in_row = 0;
+                        leaped = false;
+                        continue;
+                    }
                     break;
                 }
             }
@@ -335,6 +359,31 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         // Leave the last converged solution in the nodes.
         self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
         Ok(rep)
+    }
+}
+
+impl<const CAP: usize> AscentWorkspace<CAP> {
+    /// After a continuation finished on the local control search: one solve with the global
+    /// search from there; keep it if it converges, else restore the local extremal.
+    fn global_polish(
+        &mut self,
+        a: &Ascent<'_>,
+        cs: &ContinuationSettings,
+        rep: &mut ContinuationReport,
+    ) -> Result<(), Error> {
+        let m = self.m;
+        let mut g = *a;
+        g.settings.control_search = ControlSearch::Global;
+        let r = self.solve(&g, &cs.newton)?;
+        rep.newton_iterations += r.iterations;
+        if r.converged() {
+            rep.last = r;
+            return Ok(());
+        }
+        rep.local_extremal = true;
+        self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
+        self.controls[..=m].copy_from_slice(&self.reference[..=m]);
+        Ok(())
     }
 }
 
@@ -605,8 +654,21 @@ where
     Ok(rep)
 }
 
-fn goal_eps_roll(_goal: &Params) -> f64 {
-    0.0
+/// Roll regularization of the goal problem: none, except for a planar goal (non-rotating
+/// Earth, initial orbital plane at the target inclination), where the roll is 0 by symmetry
+/// and the planar extremal is a saddle in roll (method notes Sec. 5): a small regularization
+/// (0.05) selects it without changing it (at roll 0 the term and its gradient vanish).
+pub fn goal_eps_roll(goal: &Params) -> f64 {
+    let planar = goal.omega == 0.0
+        && goal.initial_state().is_ok_and(|x| {
+            let i0 = frames::inclination(&[x[0], x[1], x[2]], &[x[3], x[4], x[5]]);
+            libm::fabs(i0 - goal.target.inclination) < 1e-9
+        });
+    if planar {
+        0.05
+    } else {
+        0.0
+    }
 }
 
 impl<const CAP: usize> AscentWorkspace<CAP> {
@@ -741,4 +803,92 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         }
         Ok(rep)
     }
+}
+
+/// Grid of the stored seed solution.
+pub const SEED_CHAIN_INTERVALS: usize = 100;
+
+/// How a cold solve started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColdPath {
+    /// Continuation from the stored nominal solution ([`super::seed`]).
+    StoredSeed,
+    /// The whole chain from nothing ([`cold_start`]).
+    Chain,
+}
+
+/// Loads the stored nominal solution ([`super::seed`]) into the workspace on `m` intervals.
+pub fn load_seed<const CAP: usize>(ws: &mut AscentWorkspace<CAP>, m: usize) -> Result<(), Error> {
+    let ms = super::seed::SEED_INTERVALS;
+    if ms >= CAP {
+        return Err(Error::Capacity {
+            what: "ascent grid intervals",
+            needed: ms,
+            capacity: CAP - 1,
+        });
+    }
+    for k in 0..=ms {
+        ws.nodes[k] = Node::from_column_slice(&super::seed::SEED_NODES[k]);
+        let [alpha, roll] = super::seed::SEED_CONTROLS[k];
+        ws.controls[k] = ControlSolution {
+            alpha,
+            roll,
+            ..ControlSolution::default()
+        };
+    }
+    ws.m = ms;
+    ws.reference[..=ms].copy_from_slice(&ws.controls[..=ms]);
+    if m != ms {
+        ws.resample(m, 0.0)?;
+    }
+    Ok(())
+}
+
+/// Solves `goal` with no previous solution: first by continuation from the stored nominal
+/// solution (fast: one link), and if that does not converge by the whole chain of
+/// [`cold_start`] (the stored solution is what that chain produces for the nominal case; a
+/// test regenerates it). Returns the report and the path that succeeded (or was tried last).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_cold<const CAP: usize, L>(
+    ws: &mut AscentWorkspace<CAP>,
+    models: Models<'_>,
+    scales: crate::units::Scales,
+    base: &OcpSettings,
+    goal: &Params,
+    m: usize,
+    cs: &ContinuationSettings,
+    mut log: L,
+) -> Result<(ColdStartReport, ColdPath), Error>
+where
+    L: FnMut(&'static str, f64, &BvpReport),
+{
+    load_seed(ws, m)?;
+    let from = super::seed::seed_params();
+    let eps_roll = goal_eps_roll(goal);
+    let c = ws.continuation(
+        |s| {
+            let mut b = *base;
+            b.eps_roll = s * eps_roll;
+            Params::blend(&from, goal, s).ascent(models, scales, &b)
+        },
+        cs,
+        |s, r, _| log("from stored seed", s, r),
+    )?;
+    if c.converged {
+        return Ok((
+            ColdStartReport {
+                converged: true,
+                failed_link: "",
+                links_done: COLD_START_LINKS.len(),
+                reached: 1.0,
+                steps: c.steps,
+                newton_iterations: c.newton_iterations,
+                last: c.last,
+            },
+            ColdPath::StoredSeed,
+        ));
+    }
+    let mut r = cold_start(ws, models, scales, base, goal, m, cs, log)?;
+    r.newton_iterations += c.newton_iterations;
+    Ok((r, ColdPath::Chain))
 }
