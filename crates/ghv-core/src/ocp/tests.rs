@@ -296,3 +296,43 @@ fn alpha_bounds_are_a_clamp_and_bad_settings_are_errors() {
     assert!(bad.validate().is_err());
     let _ = Scales::new(1.0);
 }
+
+#[test]
+#[ignore = "runs the whole cold-start chain: about 6 s in release"]
+fn stored_seed_is_what_the_chain_produces() {
+    use super::seed::{seed_params, SEED_CONTROLS, SEED_INTERVALS, SEED_NODES};
+    use super::solve::{cold_start, AscentWorkspace, ContinuationSettings};
+    let fx = Fixture::new();
+    let (atm, aero, eng) = (&fx.atm, &fx.aero, &fx.eng);
+    let calm = WindTable::default();
+    let models = Models {
+        atmosphere: atm,
+        aero,
+        engine: eng,
+        wind: &calm,
+    };
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    let r = cold_start(
+        &mut ws,
+        models,
+        Scales::new(280_000.0),
+        &OcpSettings::default(),
+        &seed_params(),
+        SEED_INTERVALS,
+        &ContinuationSettings::default(),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert!(r.converged, "{r:?}");
+    let mut worst: f64 = 0.0;
+    for k in 0..=SEED_INTERVALS {
+        for i in 0..NY {
+            worst = worst.max((ws.nodes[k][i] - SEED_NODES[k][i]).abs());
+        }
+        worst = worst.max((ws.controls[k].alpha - SEED_CONTROLS[k][0]).abs());
+    }
+    assert!(
+        worst < 1e-6,
+        "stored seed differs from the chain by {worst:e}: run ghv regenerate-seed"
+    );
+}
