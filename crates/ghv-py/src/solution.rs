@@ -98,7 +98,7 @@ impl Solution {
     fn continuation_steps(&self) -> usize {
         self.inner.continuation_steps
     }
-    /// How the solve started: "cold" or "warm".
+    /// How the solve started: "warm", or "cold (...)" saying which cold path it took.
     #[getter]
     fn start(&self) -> String {
         self.inner.start.clone()

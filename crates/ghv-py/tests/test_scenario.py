@@ -1,0 +1,125 @@
+"""ghv.Scenario: TOML text and files, keyword arguments, round trips, and the errors naming the key."""
+
+from pathlib import Path
+
+import pytest
+
+import ghv
+
+
+def test_nominal_defaults():
+    sc = ghv.Scenario()
+    d = sc.to_dict()
+    assert sc.name == "nominal"
+    assert sc == ghv.Scenario.nominal()
+    assert d["initial"]["altitude_ft"] == 85_000.0
+    assert d["initial"]["speed_ft_s"] == 5_500.0
+    assert d["initial"]["weight_lb"] == 280_000.0
+    assert d["target"] == {
+        "altitude_ft": 130_000.0,
+        "speed_ft_s": 14_000.0,
+        "inclination_deg": 51.6,
+        "flight_path_deg": 0.0,
+    }
+    assert d["earth"]["rotating"] is True
+
+
+def test_keyword_forms_agree():
+    flat = ghv.Scenario(initial_altitude_ft=70_000, constraints_alpha_max_deg=8.5, solver_nodes=60)
+    nested = ghv.Scenario(
+        initial={"altitude_ft": 70_000.0}, constraints={"alpha_max_deg": 8.5}, solver={"nodes": 60}
+    )
+    text = ghv.Scenario(
+        "[initial]\naltitude_ft = 70000.0\n[constraints]\nalpha_max_deg = 8.5\n[solver]\nnodes = 60\n"
+    )
+    assert flat == nested == text
+    assert flat.to_dict()["constraints"]["alpha_max_deg"] == 8.5
+    assert flat.to_dict()["solver"]["nodes"] == 60
+
+
+def test_file_string_and_pathlike(tmp_path: Path):
+    p = tmp_path / "case.toml"
+    p.write_text('name = "case"\n[initial]\naltitude_ft = 75000.0\n[earth]\nrotating = false\n')
+    for sc in (ghv.Scenario(p), ghv.Scenario(str(p)), ghv.Scenario.from_file(p)):
+        assert sc.name == "case"
+        assert sc.to_dict()["initial"]["altitude_ft"] == 75_000.0
+        assert sc.to_dict()["earth"]["rotating"] is False
+    # Keyword arguments override the file.
+    over = ghv.Scenario(p, initial_altitude_ft=80_000.0, name="over")
+    assert over.name == "over" and over.to_dict()["initial"]["altitude_ft"] == 80_000.0
+    with pytest.raises(OSError):
+        ghv.Scenario(tmp_path / "missing.toml")
+    with pytest.raises(OSError):
+        ghv.Scenario("missing.toml")
+
+
+def test_toml_round_trip_and_replace():
+    sc = ghv.Scenario(name="rt", initial_heading_deg=40.0, constraints_alpha_max_deg=8.5)
+    assert ghv.Scenario.from_toml(sc.to_toml()) == sc
+    assert ghv.Scenario(sc.to_toml()) == sc
+    r = sc.replace(initial_altitude_ft=60_000.0)
+    assert r.to_dict()["initial"]["altitude_ft"] == 60_000.0
+    assert r.to_dict()["initial"]["heading_deg"] == 40.0
+    assert sc.to_dict()["initial"]["altitude_ft"] == 85_000.0  # unchanged
+    assert "85000 ft" in repr(sc) and "rt" in repr(sc)
+
+
+@pytest.mark.parametrize(
+    "kwargs, key",
+    [
+        (dict(initial_altitude=3.0), "initial.altitude"),  # unknown key in a table
+        (dict(bogus=1), "bogus"),  # unknown keyword argument
+        (dict(initial={"weight": 1.0}), "initial.weight"),
+        (dict(initial_altitude_ft=-5.0), "initial.altitude_ft"),  # out of range
+        (dict(initial_weight_lb=float("nan")), "initial.weight_lb"),  # not finite
+        (dict(initial_altitude_ft="high"), "initial.altitude_ft"),  # wrong type
+        (dict(target_speed_ft_s=5_000.0), "target.speed_ft_s"),  # slower than the start
+        (dict(target_inclination_deg=20.0), "target.inclination_deg"),  # below the latitude
+        (dict(constraints_alpha_max_deg=30.0), "constraints.alpha_max_deg"),
+        (dict(solver_nodes=5), "solver.nodes"),
+        (dict(initial_velocity_frame="sideways"), "initial.velocity_frame"),
+    ],
+)
+def test_bad_keywords_name_the_key(kwargs, key):
+    with pytest.raises(ghv.ScenarioError) as info:
+        ghv.Scenario(**kwargs)
+    assert info.value.key == key
+    assert key in str(info.value)
+    assert isinstance(info.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("[initial]\naltitude = 85000.0\n", "initial.altitude"),
+        ("[bogus]\nx = 1\n", "bogus"),
+        ("[initial]\nweight_lb = -5.0\n", "initial.weight_lb"),
+        ("[target]\naltitude_ft = 1e9\n", "target.altitude_ft"),
+        ("[solver]\nnodes = 1000\n", "solver.nodes"),
+    ],
+)
+def test_bad_toml_names_the_key(text, key):
+    with pytest.raises(ghv.ScenarioError) as info:
+        ghv.Scenario.from_toml(text)
+    assert info.value.key == key
+    assert key in str(info.value)
+
+
+def test_toml_syntax_error():
+    with pytest.raises(ghv.ScenarioError) as info:
+        ghv.Scenario.from_toml("[initial\naltitude_ft = 1\n")
+    assert info.value.key == ""
+
+
+def test_solve_rejects_bad_arguments_before_solving():
+    with pytest.raises(ghv.ScenarioError) as info:
+        ghv.solve(ghv.Scenario(), nodes=5)
+    assert info.value.key == "solver.nodes"
+    with pytest.raises(ghv.ScenarioError) as info:
+        ghv.solve_many([ghv.Scenario(), "[initial]\naltitude = 1.0\n"])
+    assert info.value.key == "initial.altitude"
+    with pytest.raises(ValueError):
+        ghv.solve_many([ghv.Scenario()], threads=0)
+    with pytest.raises(TypeError):
+        ghv.solve(ghv.Scenario(), bogus=1)
+    assert ghv.solve_many([]) == []

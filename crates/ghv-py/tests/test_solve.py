@@ -1,0 +1,248 @@
+"""ghv.solve and ghv.Solution: the CLI's answer, the histories, warm starts, failures, solve_many."""
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import ghv
+
+SUMMARY = [
+    "name",
+    "converged",
+    "status",
+    "final_time_s",
+    "final_weight_lb",
+    "final_altitude_ft",
+    "final_inertial_speed_ft_s",
+    "final_inclination_deg",
+    "final_flight_path_deg",
+    "max_alpha_deg",
+    "min_alpha_deg",
+    "max_qbar_psf",
+    "max_bank_deg",
+    "newton_iterations",
+    "continuation_steps",
+    "start",
+    "solve_time_ms",
+    "intervals",
+    "max_abs_dh_dalpha",
+]
+
+
+def close(a, b, tol=1e-9):
+    return math.isclose(a, b, rel_tol=tol, abs_tol=tol)
+
+
+def test_nominal_matches_the_cli(nominal, repo):
+    """`ghv solve --json` (the Rust CLI, release build) and ghv.solve agree to 1e-9."""
+    cargo = os.environ.get("CARGO") or shutil.which("cargo")
+    if cargo is None:
+        pytest.skip("cargo not found: cannot run the ghv CLI")
+    out = subprocess.run(
+        [cargo, "run", "--release", "--quiet", "--", "solve", "--json"],
+        cwd=repo,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        check=True,
+    )
+    cli = json.loads(out.stdout)
+    py = nominal.to_dict()
+    assert set(py) == set(cli) == set(SUMMARY) | {"histories"}
+    for k in SUMMARY:
+        if k == "solve_time_ms":
+            continue
+        want, got = cli[k], py[k]
+        assert getattr(nominal, k) == got, k
+        if isinstance(want, float):
+            assert close(got, want), f"{k}: python {got!r}, cli {want!r}, diff {got - want:.3e}"
+        else:
+            assert got == want, k
+    assert set(nominal.histories) == set(cli["histories"])
+    for k, want in cli["histories"].items():
+        got = nominal.histories[k]
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9, err_msg=k)
+
+
+def test_histories(nominal):
+    h = nominal.histories
+    m = nominal.intervals
+    assert m == 100
+    for k, v in h.items():
+        assert isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (m + 1,), k
+    # The first node is the initial state (the nominal scenario).
+    i = ghv.Scenario.nominal().to_dict()["initial"]
+    assert h["time_s"][0] == 0.0
+    assert h["altitude_ft"][0] == pytest.approx(i["altitude_ft"], abs=1e-6)
+    assert h["inertial_speed_ft_s"][0] == pytest.approx(i["speed_ft_s"], abs=1e-6)
+    assert h["flight_path_deg"][0] == pytest.approx(i["flight_path_deg"], abs=1e-9)
+    assert h["weight_lb"][0] == pytest.approx(i["weight_lb"], abs=1e-6)
+    assert h["latitude_deg"][0] == pytest.approx(i["latitude_deg"], abs=1e-9)
+    assert h["longitude_deg"][0] == pytest.approx(i["longitude_deg"], abs=1e-9)
+    # Time runs forward and the weight never increases (fuel only burns).
+    assert np.all(np.diff(h["time_s"]) > 0)
+    assert np.all(np.diff(h["weight_lb"]) <= 0)
+    assert h["time_s"][-1] == pytest.approx(nominal.final_time_s, rel=1e-12)
+    assert h["weight_lb"][-1] == pytest.approx(nominal.final_weight_lb, rel=1e-12)
+    # The last node meets the target within the solver's tolerances (its Newton residual is
+    # ~1e-10 nondimensional: well below a foot, a hundredth of a ft/s and 1e-6 deg).
+    t = ghv.Scenario.nominal().to_dict()["target"]
+    assert h["altitude_ft"][-1] == pytest.approx(t["altitude_ft"], abs=0.1)
+    assert nominal.final_altitude_ft == pytest.approx(t["altitude_ft"], abs=0.1)
+    assert h["inertial_speed_ft_s"][-1] == pytest.approx(t["speed_ft_s"], abs=0.01)
+    assert nominal.final_inertial_speed_ft_s == pytest.approx(t["speed_ft_s"], abs=0.01)
+    assert h["flight_path_deg"][-1] == pytest.approx(t["flight_path_deg"], abs=1e-6)
+    assert nominal.final_inclination_deg == pytest.approx(t["inclination_deg"], abs=1e-6)
+    # Alpha stays inside the model's bounds; the summary is the histories' extremes.
+    assert nominal.max_alpha_deg == h["alpha_deg"].max() <= 21.0
+    assert nominal.min_alpha_deg == h["alpha_deg"].min() >= -3.0
+    assert nominal.max_qbar_psf == h["qbar_psf"].max()
+
+
+def test_solution_outputs(nominal, tmp_path):
+    assert nominal.converged and nominal.status == "Converged"
+    assert nominal.scenario == ghv.Scenario.nominal()
+    r = repr(nominal)
+    assert r.startswith("<ghv.Solution") and "nominal" in r and "lb" in r
+    d = nominal.to_dict()
+    assert json.loads(json.dumps(d)) == d
+    assert json.loads(nominal.to_json()) == d
+    p = tmp_path / "nominal.csv"
+    nominal.to_csv(p)
+    header = p.read_text().splitlines()[0].split(",")
+    assert header[0] == "time_s" and set(header) == set(nominal.histories)
+    data = np.loadtxt(p, delimiter=",", skiprows=1)
+    assert data.shape == (nominal.intervals + 1, len(header))
+    for j, k in enumerate(header):
+        np.testing.assert_array_equal(data[:, j], nominal.histories[k])
+
+
+def test_warm_start_from_a_neighbour(nominal):
+    sc = ghv.Scenario(name="warm", initial_altitude_ft=86_000.0)
+    warm = ghv.solve(sc, warm_start=nominal)
+    assert warm.start == "warm" and warm.converged
+    assert warm.histories["altitude_ft"][0] == pytest.approx(86_000.0, abs=1e-6)
+    assert warm.final_altitude_ft == pytest.approx(130_000.0, abs=0.1)
+    # A higher start ends heavier (Table 7.1's trend).
+    assert warm.final_weight_lb > nominal.final_weight_lb
+    # A coarser grid from the same warm start (resampled).
+    coarse = ghv.solve(sc, nodes=50, warm_start=nominal)
+    assert coarse.intervals == 50 and coarse.histories["time_s"].shape == (51,)
+
+
+# A target the vehicle cannot reach from the nominal start: 25,000 ft/s (near orbital speed) is
+# beyond what the scramjet can give; the solve stalls after ~200 Newton iterations (~8 s).
+UNREACHABLE = dict(name="too fast", target_speed_ft_s=25_000.0)
+
+
+def test_failed_solve_raises_convergence_error_and_releases_the_gil():
+    result = {}
+
+    def run():
+        try:
+            ghv.solve(ghv.Scenario(**UNREACHABLE))
+        except Exception as e:  # noqa: BLE001 - handed to the main thread
+            result["error"] = e
+
+    t = threading.Thread(target=run)
+    ticks = 0
+    t0 = time.perf_counter()
+    t.start()
+    while t.is_alive():
+        ticks += 1
+        time.sleep(0.005)
+    elapsed = time.perf_counter() - t0
+    e = result.get("error")
+    assert isinstance(e, ghv.ConvergenceError), repr(e)
+    assert isinstance(e, RuntimeError)
+    assert e.status in ("LineSearchStalled", "MaxIterations", "SingularJacobian", "NonFinite")
+    assert e.status in str(e)
+    assert isinstance(e.iterations, int) and e.iterations > 0
+    assert isinstance(e.link, str) and e.link
+    assert 0.0 <= e.reached < 1.0
+    # The main thread kept running while the solver worked (the GIL was released): at least
+    # a fifth of the 5 ms ticks the solve's duration allows.
+    assert ticks > 0.2 * elapsed / 0.005, (ticks, elapsed)
+
+
+# Table 7.1 (Murillo 2010; rotating Earth, no wind, to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg):
+# initial altitude (ft), final weight (lb).
+TABLE_7_1 = [
+    (55_000.0, 233_138.0),
+    (60_000.0, 233_744.0),
+    (65_000.0, 234_113.0),
+    (70_000.0, 234_344.0),
+    (75_000.0, 234_501.0),
+    (80_000.0, 234_617.0),
+    (85_000.0, 234_711.0),
+    (90_000.0, 234_769.0),
+    (95_000.0, 234_795.0),
+]
+
+
+@pytest.mark.slow
+def test_table_7_1_with_solve_many():
+    base = ghv.Scenario()
+    cases = [base.replace(name=f"h0 = {h:.0f} ft", initial_altitude_ft=h) for h, _ in TABLE_7_1]
+    t0 = time.perf_counter()
+    sols = ghv.solve_many(cases, threads=2)
+    print(f"\nTable 7.1: 9 cold solves on 2 threads in {time.perf_counter() - t0:.1f} s")
+    assert len(sols) == len(cases)
+    for (h, w_ref), sc, s in zip(TABLE_7_1, cases, sols):
+        assert isinstance(s, ghv.Solution), f"{h} ft: {s!r}"
+        assert s.name == sc.name and s.scenario == sc  # results come back in order
+        assert s.histories["altitude_ft"][0] == pytest.approx(h, abs=1e-6)
+        assert s.final_altitude_ft == pytest.approx(130_000.0, abs=0.1)
+        print(f"  {h:8.0f} ft: {s.final_weight_lb:10.1f} lb (text {w_ref:.0f}), {s.final_time_s:.1f} s")
+        assert s.final_weight_lb == pytest.approx(w_ref, rel=0.003)
+    weights = [s.final_weight_lb for s in sols]
+    assert all(b > a for a, b in zip(weights, weights[1:])), weights
+
+
+@pytest.mark.slow
+def test_solve_many_returns_errors_in_place(nominal):
+    sols = ghv.solve_many([ghv.Scenario(**UNREACHABLE), ghv.Scenario.nominal()], threads=2)
+    assert isinstance(sols[0], ghv.ConvergenceError) and sols[0].status
+    assert isinstance(sols[1], ghv.Solution)
+    # Another planner on another thread gives the same answer as ghv.solve.
+    assert sols[1].final_weight_lb == nominal.final_weight_lb
+
+
+def test_python_m_ghv(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[initial]\naltitude = 1.0\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "ghv", "solve", str(bad)], capture_output=True, text=True
+    )
+    assert r.returncode == 2 and "initial.altitude" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "ghv", "frobnicate"], capture_output=True, text=True)
+    assert r.returncode == 2
+    r = subprocess.run([sys.executable, "-m", "ghv", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "solve" in r.stdout
+
+
+@pytest.mark.slow
+def test_python_m_ghv_solve(tmp_path, nominal):
+    sc = tmp_path / "nominal.toml"
+    sc.write_text(ghv.Scenario.nominal().to_toml())
+    png = tmp_path / "fig.png"
+    csv = tmp_path / "h.csv"
+    r = subprocess.run(
+        [sys.executable, "-m", "ghv", "solve", str(sc), "--json", "--plot", str(png), "--csv", str(csv)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["final_weight_lb"] == nominal.final_weight_lb
+    assert png.stat().st_size > 1000 and csv.stat().st_size > 1000
+    r = subprocess.run([sys.executable, "-m", "ghv", "solve", str(sc)], capture_output=True, text=True)
+    assert r.returncode == 0 and "final weight (lb)" in r.stdout
