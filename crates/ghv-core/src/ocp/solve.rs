@@ -862,33 +862,115 @@ pub fn solve_cold<const CAP: usize, L>(
 where
     L: FnMut(&'static str, f64, &BvpReport),
 {
-    load_seed(ws, m)?;
     let from = super::seed::seed_params();
     let eps_roll = goal_eps_roll(goal);
-    let c = ws.continuation(
-        |s| {
-            let mut b = *base;
-            b.eps_roll = s * eps_roll;
-            Params::blend(&from, goal, s).ascent(models, scales, &b)
-        },
-        cs,
-        |s, r, _| log("from stored seed", s, r),
-    )?;
-    if c.converged {
-        return Ok((
-            ColdStartReport {
-                converged: true,
-                failed_link: "",
-                links_done: COLD_START_LINKS.len(),
-                reached: 1.0,
-                steps: c.steps,
-                newton_iterations: c.newton_iterations,
-                last: c.last,
-            },
-            ColdPath::StoredSeed,
-        ));
+    let mut iterations = 0;
+    // First all parameters at once, then one group at a time (target speed, initial state,
+    // target altitude, target plane and flight path, Earth rotation, alpha bounds): a path
+    // that moves one thing at a time avoids folds that the straight blend meets (e.g. a high,
+    // fast target from a higher start).
+    for staged in [false, true] {
+        load_seed(ws, m)?;
+        let mut cur = from;
+        let mut ok = true;
+        let mut last = BvpReport::new(BvpStatus::Converged);
+        let mut steps = 0;
+        let groups = if staged { 6 } else { 1 };
+        for g in 0..groups {
+            let next = if staged {
+                advance_group(&cur, goal, g)
+            } else {
+                *goal
+            };
+            if next == cur {
+                continue;
+            }
+            let (r0, r1) = (
+                eps_roll_at(&cur, &from, goal, eps_roll),
+                eps_roll_at(&next, &from, goal, eps_roll),
+            );
+            let c = ws.continuation(
+                |s| {
+                    let mut b = *base;
+                    b.eps_roll = r0 + s * (r1 - r0);
+                    Params::blend(&cur, &next, s).ascent(models, scales, &b)
+                },
+                cs,
+                |s, r, _| {
+                    log(
+                        if staged {
+                            "staged from stored seed"
+                        } else {
+                            "from stored seed"
+                        },
+                        s,
+                        r,
+                    )
+                },
+            )?;
+            iterations += c.newton_iterations;
+            steps += c.steps;
+            last = c.last;
+            if !c.converged {
+                ok = false;
+                break;
+            }
+            cur = next;
+        }
+        if ok {
+            return Ok((
+                ColdStartReport {
+                    converged: true,
+                    failed_link: "",
+                    links_done: COLD_START_LINKS.len(),
+                    reached: 1.0,
+                    steps,
+                    newton_iterations: iterations,
+                    last,
+                },
+                ColdPath::StoredSeed,
+            ));
+        }
     }
     let mut r = cold_start(ws, models, scales, base, goal, m, cs, log)?;
-    r.newton_iterations += c.newton_iterations;
+    r.newton_iterations += iterations;
     Ok((r, ColdPath::Chain))
+}
+
+/// `cur` with parameter group `g` of the staged path taken from `goal`.
+fn advance_group(cur: &Params, goal: &Params, g: usize) -> Params {
+    let mut n = *cur;
+    match g {
+        0 => n.target.speed = goal.target.speed,
+        1 => {
+            n.altitude = goal.altitude;
+            n.speed = goal.speed;
+            n.flight_path = goal.flight_path;
+            n.heading = goal.heading;
+            n.latitude = goal.latitude;
+            n.longitude = goal.longitude;
+            n.mass = goal.mass;
+        }
+        2 => n.target.radius = goal.target.radius,
+        3 => {
+            n.target.inclination = goal.target.inclination;
+            n.target.flight_path = goal.target.flight_path;
+        }
+        4 => n.omega = goal.omega,
+        _ => {
+            n.alpha_min = goal.alpha_min;
+            n.alpha_max = goal.alpha_max;
+            n.eps_alpha = goal.eps_alpha;
+        }
+    }
+    n
+}
+
+/// The roll regularization along a path from the seed to the goal: the goal's, reached with
+/// the last parameter that makes the problem planar (the Earth rotation), else 0.
+fn eps_roll_at(p: &Params, from: &Params, goal: &Params, eps_goal: f64) -> f64 {
+    if eps_goal == 0.0 || from.omega == goal.omega {
+        return if p == goal { eps_goal } else { 0.0 };
+    }
+    eps_goal * ((p.omega - from.omega) / (goal.omega - from.omega)).clamp(0.0, 1.0)
 }
