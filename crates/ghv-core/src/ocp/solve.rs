@@ -918,6 +918,16 @@ where
             cur = next;
         }
         if ok {
+            // Always end on a Newton solve of the goal itself (also when the goal is the stored
+            // case): the report then certifies the returned nodes.
+            let mut b = *base;
+            b.eps_roll = eps_roll;
+            let r = ws.solve(&goal.ascent(models, scales, &b)?, &cs.newton)?;
+            iterations += r.iterations;
+            last = r;
+            ok = r.converged();
+        }
+        if ok {
             return Ok((
                 ColdStartReport {
                     converged: true,
