@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! ghv solve [SCENARIO.toml] [--json] [--csv FILE]
-//! ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop]
+//! ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop] [--tail time|speed|track]
 //! ```
 //! Exit codes of `solve`: 0 converged, 1 the solve failed (reason on stderr), 2 invalid scenario
 //! or usage. Of `simulate`: 0 the run completed (whether or not the targets are met), 1 it could
@@ -14,7 +14,7 @@ use ghv_guidance::Scenario;
 use std::io::Write;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: ghv solve [SCENARIO.toml] [--json] [--csv FILE]\n       ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop]";
+const USAGE: &str = "usage: ghv solve [SCENARIO.toml] [--json] [--csv FILE]\n       ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop] [--tail time|speed|track]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -222,12 +222,25 @@ fn print_summary(sc: &Scenario, s: &Solution) {
 }
 
 fn simulate(args: &[String]) -> ExitCode {
-    let open_loop = args.iter().any(|a| a == "--open-loop");
-    let rest: Vec<String> = args
-        .iter()
-        .filter(|a| *a != "--open-loop")
-        .cloned()
-        .collect();
+    let mut sim = ghv_guidance::sim::SimOptions::default();
+    let mut rest: Vec<String> = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--open-loop" => sim.open_loop = true,
+            "--tail" => match it
+                .next()
+                .and_then(|s| ghv_guidance::sim::TailMode::parse(s))
+            {
+                Some(t) => sim.tail = t,
+                None => {
+                    eprintln!("ghv: --tail needs time, speed or track\n{USAGE}");
+                    return ExitCode::from(2);
+                }
+            },
+            _ => rest.push(a.clone()),
+        }
+    }
     let opts = match parse(&rest) {
         Ok(o) => o,
         Err(e) => {
@@ -242,7 +255,7 @@ fn simulate(args: &[String]) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let res = match ghv_guidance::sim::simulate(&sc, open_loop) {
+    let res = match ghv_guidance::sim::simulate(&sc, &sim) {
         Ok(r) => r,
         Err(SimError::Plan(PlanError::Scenario(e))) => {
             eprintln!("ghv: {e}");

@@ -14,6 +14,7 @@
 //!   being flown (interpolated in time), the failure is counted and the next cycle tries again.
 
 use crate::plan::CAP;
+use ghv_core::bvp::BvpStatus;
 use ghv_core::dynamics::{Environment, Models};
 use ghv_core::ocp::solve::{default_bvp_settings, AscentWorkspace, Node};
 use ghv_core::ocp::{
@@ -22,6 +23,12 @@ use ghv_core::ocp::{
 use ghv_core::units::Scales;
 use ghv_core::Error;
 use serde::Serialize;
+
+/// Newton iteration cap of each re-plan attempt.
+pub const MAX_NEWTON_ITERATIONS: usize = 15;
+
+/// A line-search stall at or below this `max |E|` (nondimensional) is accepted as converged.
+pub const ACCEPT_RESIDUAL: f64 = 1e-7;
 
 /// An attitude command (radians): angle of attack and roll about the relative velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -42,9 +49,70 @@ pub struct PlanCommands {
     pub alpha: Vec<f64>,
     /// Rolls (rad).
     pub roll: Vec<f64>,
+    /// The plan's inertial speeds at those times (nondimensional).
+    pub speeds: Vec<f64>,
+    /// The plan's altitudes at those times (nondimensional, units R0).
+    pub heights: Vec<f64>,
+    /// The plan's inertial flight-path angles at those times (rad).
+    pub gammas: Vec<f64>,
+}
+
+/// The plan's reference at a given inertial speed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedReference {
+    /// The plan's attitude there.
+    pub attitude: Attitude,
+    /// The plan's altitude there (units R0).
+    pub height: f64,
+    /// The plan's inertial flight-path angle there (rad).
+    pub gamma: f64,
 }
 
 impl PlanCommands {
+    /// The attitude where the plan's inertial speed is `v` (nondimensional), linear in speed;
+    /// `None` when the plan's speed is not strictly increasing.
+    pub fn at_speed(&self, v: f64) -> Option<Attitude> {
+        self.reference_at_speed(v).map(|r| r.attitude)
+    }
+
+    /// The plan's attitude, altitude and flight-path angle where its inertial speed is `v`
+    /// (nondimensional), linear in speed; `None` when the plan's speed is not strictly
+    /// increasing. Beyond the plan's final speed: its final values.
+    pub fn reference_at_speed(&self, v: f64) -> Option<SpeedReference> {
+        let sp = &self.speeds;
+        if sp.windows(2).any(|w| w[1] <= w[0]) {
+            return None;
+        }
+        let n = sp.len();
+        let lin = |y: &[f64], i: usize, j: usize, w: f64| y[i] + w * (y[j] - y[i]);
+        let (t, height, gamma) = if v <= sp[0] {
+            (self.times_s[0], self.heights[0], self.gammas[0])
+        } else if v >= sp[n - 1] {
+            (self.times_s[n - 1], self.heights[n - 1], self.gammas[n - 1])
+        } else {
+            let (mut lo, mut hi) = (0, n - 1);
+            while hi - lo > 1 {
+                let mid = (lo + hi) / 2;
+                if sp[mid] <= v {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let w = (v - sp[lo]) / (sp[hi] - sp[lo]);
+            (
+                lin(&self.times_s, lo, hi, w),
+                lin(&self.heights, lo, hi, w),
+                lin(&self.gammas, lo, hi, w),
+            )
+        };
+        Some(SpeedReference {
+            attitude: self.at(t),
+            height,
+            gamma,
+        })
+    }
+
     /// The attitude at absolute time `t_s`, linear in time (roll by the shorter way), held outside.
     pub fn at(&self, t_s: f64) -> Attitude {
         let n = self.times_s.len();
@@ -115,8 +183,13 @@ pub struct CycleRecord {
     pub time_s: f64,
     /// "converged" or why it failed.
     pub status: String,
-    /// Newton iterations.
+    /// Newton iterations (over all attempts).
     pub iterations: usize,
+    /// Which attempt converged (1: local search in the cycle's final-time mode, 2: global
+    /// search, 3: free final time in the held phase); 0 when all failed.
+    pub attempt: usize,
+    /// `max |E|` of the accepted (or the last failed) solve.
+    pub residual: f64,
     /// Wall time (ms).
     pub wall_ms: f64,
     /// Free final time (true) or held (false).
@@ -177,17 +250,43 @@ fn make_plan(
     let mut times = Vec::with_capacity(m + 2);
     let mut alpha = Vec::with_capacity(m + 2);
     let mut roll = Vec::with_capacity(m + 2);
+    let speed = |k: usize| {
+        let n = &nodes[k];
+        (n[3] * n[3] + n[4] * n[4] + n[5] * n[5]).sqrt()
+    };
+    let hg = |k: usize| {
+        let n = &nodes[k];
+        let r = [n[0], n[1], n[2]];
+        let v = [n[3], n[4], n[5]];
+        (
+            (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt() - 1.0,
+            ghv_core::frames::flight_path_angle(&r, &v),
+        )
+    };
+    let mut speeds = Vec::with_capacity(m + 2);
+    let mut heights = Vec::with_capacity(m + 2);
+    let mut gammas = Vec::with_capacity(m + 2);
+    let mut push_hg = |a: (f64, f64), b: (f64, f64)| {
+        heights.push(0.5 * (a.0 + b.0));
+        gammas.push(0.5 * (a.1 + b.1));
+    };
+    push_hg(hg(0), hg(0));
     times.push(start_s);
     alpha.push(c0.alpha);
     roll.push(c0.roll);
+    speeds.push(speed(0));
     for (k, c) in controls.iter().enumerate().take(m) {
         times.push(start_s + tf_s * (k as f64 + 0.5) / m as f64);
         alpha.push(c.alpha);
         roll.push(c.roll);
+        speeds.push(0.5 * (speed(k) + speed(k + 1)));
+        push_hg(hg(k), hg(k + 1));
     }
+    push_hg(hg(m), hg(m));
     times.push(start_s + tf_s);
     alpha.push(controls[m].alpha);
     roll.push(controls[m].roll);
+    speeds.push(speed(m));
     for v in alpha.iter().chain(roll.iter()) {
         if !v.is_finite() {
             return Err(Error::NonFinite {
@@ -210,6 +309,9 @@ fn make_plan(
             times_s: times,
             alpha,
             roll,
+            speeds,
+            heights,
+            gammas,
         },
     })
 }
@@ -308,13 +410,15 @@ impl Guidance {
         let result = self.replan(models, t_s, x, free, to_go);
         let wall_ms = wall.elapsed().as_secs_f64() * 1e3;
         match result {
-            Ok((plan, iterations)) => {
+            Ok((plan, iterations, attempt, residual)) => {
                 let first = plan.first;
                 self.plan = plan;
                 let rec = CycleRecord {
                     time_s: t_s,
                     status: "converged".into(),
                     iterations,
+                    attempt,
+                    residual,
                     wall_ms,
                     free_final_time: free,
                     time_to_go_s: self.time_to_go_s(t_s),
@@ -322,11 +426,13 @@ impl Guidance {
                 };
                 (Decision::Hold(first), Some(rec))
             }
-            Err((status, iterations)) => {
+            Err((status, iterations, residual)) => {
                 let rec = CycleRecord {
                     time_s: t_s,
                     status,
                     iterations,
+                    attempt: 0,
+                    residual,
                     wall_ms,
                     free_final_time: free,
                     time_to_go_s: self.time_to_go_s(t_s),
@@ -337,14 +443,9 @@ impl Guidance {
         }
     }
 
-    fn replan(
-        &mut self,
-        models: &Models<'_>,
-        t_s: f64,
-        x: &[f64; 7],
-        free: bool,
-        to_go_s: f64,
-    ) -> Result<(Plan, usize), (String, usize)> {
+    /// Loads the warm start: the last good plan moved `t_s - start` along, final time held
+    /// at `to_go_s` when `!free`.
+    fn warm_start(&mut self, t_s: f64, free: bool, to_go_s: f64) -> Result<(), String> {
         let p = &self.plan;
         let m = p.m;
         self.ws.nodes[..=m].copy_from_slice(&p.nodes);
@@ -353,33 +454,80 @@ impl Guidance {
         let elapsed = self.env.scales.time(t_s - p.start_s);
         self.ws
             .resample(self.cfg.m, elapsed)
-            .map_err(|e| (format!("resample: {e}"), 0))?;
-        let mut settings = self.settings;
-        settings.free_final_time = free;
-        let fixed_tf = self.env.scales.time(to_go_s);
+            .map_err(|e| format!("resample: {e}"))?;
         if !free {
+            let fixed_tf = self.env.scales.time(to_go_s);
             let mm = self.ws.m;
             for n in self.ws.nodes[..=mm].iter_mut() {
                 n[I_TF] = fixed_tf;
             }
         }
-        let a = Ascent {
-            models: *models,
-            env: self.env,
-            x0: *x,
-            target: self.target,
-            settings,
-            fixed_tf: if free { 0.0 } else { fixed_tf },
+        Ok(())
+    }
+
+    /// The re-plan: up to three attempts from the same warm start, each with at most
+    /// [`MAX_NEWTON_ITERATIONS`] Newton iterations: (1) local control search, the cycle's
+    /// final-time mode; (2) global control search; (3) in the held-final-time phase, free final
+    /// time (the new final time is then held from the next cycle on). A solve that stalls in its
+    /// line search with `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor).
+    fn replan(
+        &mut self,
+        models: &Models<'_>,
+        t_s: f64,
+        x: &[f64; 7],
+        free: bool,
+        to_go_s: f64,
+    ) -> Result<(Plan, usize, usize, f64), (String, usize, f64)> {
+        let mut total = 0usize;
+        let mut last = (String::new(), f64::INFINITY);
+        let attempts: &[(ControlSearch, bool)] = if free {
+            &[(ControlSearch::Local, true), (ControlSearch::Global, true)]
+        } else {
+            &[
+                (ControlSearch::Local, false),
+                (ControlSearch::Global, false),
+                (ControlSearch::Local, true),
+            ]
         };
-        let r = self
-            .ws
-            .solve(&a, &default_bvp_settings())
-            .map_err(|e| (format!("error: {e}"), 0))?;
-        if !r.converged() {
-            return Err((format!("{:?}", r.status), r.iterations));
+        let mut newton = default_bvp_settings();
+        newton.max_iterations = MAX_NEWTON_ITERATIONS;
+        for (i, &(search, free_i)) in attempts.iter().enumerate() {
+            self.warm_start(t_s, free_i, to_go_s)
+                .map_err(|e| (e, total, f64::INFINITY))?;
+            let mut settings = self.settings;
+            settings.free_final_time = free_i;
+            settings.control_search = search;
+            let a = Ascent {
+                models: *models,
+                env: self.env,
+                x0: *x,
+                target: self.target,
+                settings,
+                fixed_tf: if free_i {
+                    0.0
+                } else {
+                    self.env.scales.time(to_go_s)
+                },
+            };
+            let r = match self.ws.solve(&a, &newton) {
+                Ok(r) => r,
+                Err(e) => {
+                    last = (format!("error: {e}"), f64::INFINITY);
+                    continue;
+                }
+            };
+            total += r.iterations;
+            let ok = r.converged()
+                || (r.status == BvpStatus::LineSearchStalled && r.residual <= ACCEPT_RESIDUAL);
+            if !ok {
+                last = (format!("{:?}", r.status), r.residual);
+                continue;
+            }
+            match make_plan(models, &self.env, &settings, &self.ws, t_s) {
+                Ok(plan) => return Ok((plan, total, i + 1, r.residual)),
+                Err(e) => last = (format!("invalid plan: {e}"), r.residual),
+            }
         }
-        let plan = make_plan(models, &self.env, &settings, &self.ws, t_s)
-            .map_err(|e| (format!("invalid plan: {e}"), r.iterations))?;
-        Ok((plan, r.iterations))
+        Err((last.0, total, last.1))
     }
 }

@@ -11,9 +11,13 @@
 //! - Open loop (`--open-loop`): the nominal plan's commands interpolated in time, no re-plans.
 //! - Throttle: the q-bar law ([`crate::throttle`]) evaluated at the start of every RK4 step on the
 //!   truth state and attitude and held through the step (full throttle without a q-bar limit).
-//! - End: the run ends at the final time of the plan being flown (the last plan's, or the nominal
-//!   plan's in open loop), the last RK4 step shortened to land on it. (Stopping at the target
-//!   speed instead would hide speed errors; the errors at the planned final time are reported.)
+//! - End (engine cut-off): the run ends when the inertial speed reaches the target speed (the
+//!   crossing located inside the RK4 step by regula falsi), or, if it does not, [`MAX_OVERRUN_S`]
+//!   after the final time of the plan being flown (the last plan's, or the nominal plan's in open
+//!   loop; past it the plan's final attitude is held). Ending at the planned final time instead
+//!   would turn every thrust or drag mismatch of the open-loop tail (the last `open_loop_last_s`)
+//!   into a speed error; with the cut-off it shows in the final time, and the altitude,
+//!   flight-path and inclination errors are those at the target speed. Same rule in both modes.
 //! - Telemetry every [`OUTPUT_DT_S`] and at the final point. Deterministic: nothing depends on
 //!   wall time except the reported re-plan wall times.
 
@@ -34,6 +38,12 @@ use ghv_core::wind::{GUIDANCE_CSV, TRUTH_CSV};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
+
+/// How long past the planned final time the vehicle may fly to reach the target speed (s).
+pub const MAX_OVERRUN_S: f64 = 30.0;
+
+/// Regula-falsi iterations locating the target-speed crossing inside the last step.
+pub const CUTOFF_ITERATIONS: usize = 8;
 
 /// Telemetry output interval (s).
 pub const OUTPUT_DT_S: f64 = 0.5;
@@ -96,6 +106,8 @@ pub struct SimResult {
     pub name: Option<String>,
     /// "closed_loop" or "open_loop".
     pub mode: String,
+    /// How the closed loop flew the last plan between re-plans.
+    pub tail: TailMode,
     /// All four terminal errors within the `[tolerance]` section.
     pub targets_met: bool,
     /// Final time (s).
@@ -179,10 +191,105 @@ impl Nominal {
     }
 }
 
+/// How the closed loop flies the last plan when it does not re-plan (the last
+/// `open_loop_last_s`, and after a failed re-plan).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TailMode {
+    /// The plan's attitude interpolated in time (Sec. 7.2 as written).
+    Time,
+    /// The plan's attitude scheduled on the inertial speed (the plan's attitude where the
+    /// plan had the vehicle's current speed): follows the plan's progress when the vehicle is
+    /// faster or slower than planned.
+    Speed,
+    /// Speed-scheduled, plus an angle-of-attack correction tracking the plan's altitude and
+    /// flight-path angle at the current speed ([`track_correction`]): the default.
+    #[default]
+    Track,
+}
+
+impl TailMode {
+    /// Parses "time", "speed" or "track".
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "time" => Some(Self::Time),
+            "speed" => Some(Self::Speed),
+            "track" => Some(Self::Track),
+            _ => None,
+        }
+    }
+}
+
+/// Simulation options beyond the scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimOptions {
+    /// Fly the nominal plan's commands open loop (interpolated in time), no re-plans.
+    pub open_loop: bool,
+    /// How the closed loop flies the last plan between re-plans.
+    pub tail: TailMode,
+}
+
+/// Natural frequency of the tail tracker (rad/s).
+pub const TRACK_OMEGA_RAD_S: f64 = 0.4;
+/// Damping ratio of the tail tracker.
+pub const TRACK_ZETA: f64 = 0.9;
+/// Largest tail-tracker alpha correction (deg).
+pub const TRACK_MAX_DALPHA_DEG: f64 = 3.0;
+
+/// The tail tracker: the angle-of-attack correction that makes the altitude error to the plan
+/// (at the same inertial speed) a damped second-order response,
+/// `d(alpha) = [w^2 (h_ref - h) + 2 zeta w V (sin gamma_ref - sin gamma)] / (d a_up / d alpha)`,
+/// with the radial acceleration's alpha derivative from the guidance's (planning) models at the
+/// current state (central difference, +-0.5 deg), capped at [`TRACK_MAX_DALPHA_DEG`].
+pub fn track_correction(
+    models: &ghv_core::dynamics::Models<'_>,
+    env: &Environment,
+    y: &[f64; 9],
+    rf: &crate::guidance::SpeedReference,
+    phi: f64,
+) -> Result<f64, ghv_core::Error> {
+    let x: [f64; 7] = core::array::from_fn(|i| y[i]);
+    let r = [x[0], x[1], x[2]];
+    let v = [x[3], x[4], x[5]];
+    let rn = ghv_core::ad::v3::norm(&r);
+    let vn = ghv_core::ad::v3::norm(&v);
+    let gamma = frames::flight_path_angle(&r, &v);
+    let d = 0.5 / DEG;
+    let (lo_env, hi_env) = (-3.0 / DEG, 21.0 / DEG);
+    let a0 = rf.attitude.alpha.clamp(lo_env + d, hi_env - d);
+    let acc = |alpha: f64| -> Result<[f64; 7], ghv_core::Error> {
+        Ok(state_derivative(
+            models,
+            env,
+            &x,
+            &Control {
+                alpha,
+                roll: rf.attitude.roll,
+            },
+            phi,
+        )?
+        .0)
+    };
+    let (fp, fm) = (acc(a0 + d)?, acc(a0 - d)?);
+    let mut a_alpha = 0.0;
+    for i in 0..3 {
+        a_alpha += r[i] / rn * (fp[3 + i] - fm[3 + i]) / (2.0 * d);
+    }
+    if !(a_alpha > 1e-9) {
+        return Ok(0.0);
+    }
+    // Nondimensional frequency: w [1/s] times the time unit.
+    let w = TRACK_OMEGA_RAD_S / env.scales.time(1.0);
+    let hdd = w * w * (rf.height - (rn - 1.0))
+        + 2.0 * TRACK_ZETA * w * vn * (rf.gamma.sin() - gamma.sin());
+    let cap = TRACK_MAX_DALPHA_DEG / DEG;
+    Ok((hdd / a_alpha).clamp(-cap, cap))
+}
+
 /// Plans the nominal ascent and simulates it ([`simulate_with`]).
-pub fn simulate(sc: &Scenario, open_loop: bool) -> Result<SimResult, SimError> {
+pub fn simulate(sc: &Scenario, opts: &SimOptions) -> Result<SimResult, SimError> {
     let nominal = Nominal::plan(sc)?;
-    simulate_with(sc, &nominal, open_loop)
+    simulate_with(sc, &nominal, opts)
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -209,8 +316,9 @@ fn flight_err(t: f64, e: impl fmt::Display) -> SimError {
 pub fn simulate_with(
     sc: &Scenario,
     nominal: &Nominal,
-    open_loop: bool,
+    opts: &SimOptions,
 ) -> Result<SimResult, SimError> {
+    let open_loop = opts.open_loop;
     let (params, scales) = scenario_params(sc)?;
     let tr = &sc.truth;
     let truth = ModelSet {
@@ -288,6 +396,9 @@ pub fn simulate_with(
     };
     let mut cycles: Vec<CycleRecord> = Vec::new();
     let mut t = 0.0f64;
+    let mut reached = false;
+    let mut last_phi = ThrottleCommand::full().phi;
+    let v_target = params.target.speed;
     let mut next_cycle = 0usize;
     let mut next_out = 0usize;
     let mut steps = 0usize;
@@ -338,7 +449,7 @@ pub fn simulate_with(
 
     loop {
         let x: [f64; 7] = core::array::from_fn(|i| y[i]);
-        if !open_loop && t >= next_cycle as f64 * cycle_dt - 1e-9 {
+        if !open_loop && !reached && t >= next_cycle as f64 * cycle_dt - 1e-9 {
             let (d, rec) = guidance.cycle(&plan_models, t, &x);
             decision = d;
             if let Some(r) = rec {
@@ -358,10 +469,33 @@ pub fn simulate_with(
         } else {
             &guidance.plan.commands
         };
-        let command = |ts: f64| -> Attitude {
+        // The tail tracker's alpha correction, evaluated at the step start and held.
+        let dalpha =
+            if !open_loop && decision == Decision::Interpolate && opts.tail == TailMode::Track {
+                let v = ghv_core::ad::v3::norm(&[y[3], y[4], y[5]]);
+                match commands.reference_at_speed(v) {
+                    Some(rf) => track_correction(&plan_models, &env, &y, &rf, last_phi)
+                        .map_err(|e| flight_err(t, e))?,
+                    None => 0.0,
+                }
+            } else {
+                0.0
+            };
+        let by_speed = !open_loop && opts.tail != TailMode::Time;
+        let command = |ts: f64, s: &[f64; 9]| -> Attitude {
             match decision {
                 Decision::Hold(a) => a,
-                Decision::Interpolate => commands.at(ts),
+                Decision::Interpolate => {
+                    let mut a = commands.at(ts);
+                    if by_speed {
+                        let v = ghv_core::ad::v3::norm(&[s[3], s[4], s[5]]);
+                        if let Some(b) = commands.at_speed(v) {
+                            a = b;
+                        }
+                    }
+                    a.alpha = (a.alpha + dalpha).clamp(params.alpha_min, params.alpha_max);
+                    a
+                }
             }
         };
         let att_now = if lag > 0.0 {
@@ -370,7 +504,7 @@ pub fn simulate_with(
                 roll: y[8],
             }
         } else {
-            command(t)
+            command(t, &y)
         };
         let u_now = Control {
             alpha: att_now.alpha,
@@ -380,8 +514,10 @@ pub fn simulate_with(
             .command(&truth_models, &env, &x, &u_now)
             .map_err(|e| flight_err(t, e))?;
         last_thr = thr;
+        last_phi = thr.phi;
         let out_due = t >= next_out as f64 * OUTPUT_DT_S - 1e-9;
-        let done = t >= end - 1e-9;
+        let limit = end + MAX_OVERRUN_S;
+        let done = reached || t >= limit - 1e-9;
         if out_due && !done {
             record(&mut hist, t, &y, att_now, &thr)?;
             while next_out as f64 * OUTPUT_DT_S <= t + 1e-9 {
@@ -402,12 +538,12 @@ pub fn simulate_with(
         }
         min_phi = min_phi.min(thr.phi);
         min_eta = min_eta.min(thr.eta);
-        let h_s = h_nom.min(end - t);
+        let h_s = h_nom.min(limit - t);
         let h = scales.time(h_s);
         let t0 = t;
         let mut f = |tau_nd: f64, s: &[f64; 9]| -> Result<[f64; 9], ghv_core::Error> {
             let ts = t0 + scales.time_s(tau_nd);
-            let cmd = command(ts);
+            let cmd = command(ts, s);
             let att = if lag > 0.0 {
                 Attitude {
                     alpha: s[7],
@@ -435,12 +571,39 @@ pub fn simulate_with(
             }
             Ok(out)
         };
+        let y_prev = y;
         y = rk4_step(&mut f, 0.0, &y, h).map_err(|e| flight_err(t, e))?;
-        y[8] = wrap(y[8]);
         steps += 1;
-        // Time from the step count (no drift from summing steps); the shortened last step lands on `end`.
+        let speed = |y: &[f64; 9]| ghv_core::ad::v3::norm(&[y[3], y[4], y[5]]);
+        let (v0, v1) = (speed(&y_prev), speed(&y));
+        if v1 >= v_target && v0 < v_target {
+            // The target speed is crossed inside the step: regula falsi on the step fraction.
+            let (mut w_lo, mut w_hi, mut g_lo, mut g_hi) = (0.0, 1.0, v0 - v_target, v1 - v_target);
+            let mut w = 1.0;
+            for _ in 0..CUTOFF_ITERATIONS {
+                w = w_lo - g_lo * (w_hi - w_lo) / (g_hi - g_lo);
+                y = rk4_step(&mut f, 0.0, &y_prev, h * w).map_err(|e| flight_err(t, e))?;
+                let g = speed(&y) - v_target;
+                if g.abs() <= 1e-12 {
+                    break;
+                }
+                if g < 0.0 {
+                    w_lo = w;
+                    g_lo = g;
+                } else {
+                    w_hi = w;
+                    g_hi = g;
+                }
+            }
+            y[8] = wrap(y[8]);
+            t = t0 + h_s * w;
+            reached = true;
+            continue;
+        }
+        y[8] = wrap(y[8]);
+        // Time from the step count (no drift from summing steps); a shortened step lands on `limit`.
         t = if h_s < h_nom {
-            end
+            limit
         } else {
             steps as f64 * h_nom
         };
@@ -479,6 +642,7 @@ pub fn simulate_with(
             "closed_loop"
         }
         .into(),
+        tail: opts.tail,
         targets_met,
         final_time_s: t,
         final_weight_lb: scales.weight_lb(y[6]),
