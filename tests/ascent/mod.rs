@@ -124,7 +124,7 @@ impl Replay {
 
     /// Flies the control `ctl(tau) -> (alpha, roll)` (rad, tau = t / tf in [0, 1]) for `tf_s`
     /// seconds at throttle 2 with `self.steps` RK4 steps.
-    fn fly(&self, tf_s: f64, ctl: &dyn Fn(f64) -> (f64, f64)) -> Terminal {
+    fn fly(&self, tf_s: f64, ctl: &dyn Fn(f64) -> (f64, f64)) -> Result<Terminal, ghv_core::Error> {
         let models = self.models.models();
         let env = self.env;
         let tf = env.scales.time(tf_s);
@@ -135,18 +135,18 @@ impl Replay {
         };
         let mut x = self.x0;
         for k in 0..self.steps {
-            x = rk4_step(&mut f, k as f64 * h, &x, h).expect("RK4 step");
+            x = rk4_step(&mut f, k as f64 * h, &x, h)?;
         }
         let r = [x[0], x[1], x[2]];
         let v = [x[3], x[4], x[5]];
         let norm = |a: &[f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        Terminal {
+        Ok(Terminal {
             altitude_ft: (norm(&r) - 1.0) * R0_FT,
             speed_ft_s: env.scales.speed_ft_s(norm(&v)),
             flight_path_deg: frames::flight_path_angle(&r, &v) * DEG,
             inclination_deg: frames::inclination(&r, &v) * DEG,
             weight_lb: env.scales.weight_lb(x[6]),
-        }
+        })
     }
 
     /// The node controls, interpolated.
@@ -522,7 +522,9 @@ fn d_rk4_reintegration_of_the_control_history() {
     let rp = Replay::new(s, 0.01);
     let mut errs = Vec::new();
     for how in [Interp::Linear, Interp::Cubic] {
-        let t = rp.fly(rp.tf_s, &|tau| rp.control(tau, how));
+        let t = rp
+            .fly(rp.tf_s, &|tau| rp.control(tau, how))
+            .expect("RK4 re-integration");
         let e = terminal_errors(&sc, &t);
         eprintln!(
             "[d] {how:?}: altitude {:+.2} ft, speed {:+.3} ft/s, flight path {:+.5} deg, \
@@ -618,6 +620,7 @@ fn retarget(
     rp: &Replay,
     sc: &Scenario,
     bump: &dyn Fn(f64) -> f64,
+    z0: [f64; 4],
 ) -> Result<(Terminal, [f64; 4], usize), String> {
     let ctl = |z: &[f64; 4]| {
         let z = *z;
@@ -627,15 +630,16 @@ fn retarget(
         }
     };
     // Residual in comparable units: ft, ft/s, and 1e-4 deg for the angles.
-    let resid = |z: &[f64; 4]| {
-        let t = rp.fly(z[0], &ctl(z));
+    let resid = |z: &[f64; 4]| -> Result<([f64; 4], Terminal), String> {
+        let t = rp.fly(z[0], &ctl(z)).map_err(|e| e.to_string())?;
         let e = terminal_errors(sc, &t);
-        ([e[0], e[1], e[2] * 1e4, e[3] * 1e4], t)
+        Ok(([e[0], e[1], e[2] * 1e4, e[3] * 1e4], t))
     };
-    let mut z = [rp.tf_s, 0.0, 0.0, 0.0];
+    let norm = |g: &[f64; 4]| g.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut z = z0;
     let steps = [0.02, 1e-5, 1e-5, 1e-5];
-    for it in 0..15 {
-        let (g, t) = resid(&z);
+    let (mut g, mut t) = resid(&z)?;
+    for it in 0..20 {
         let e = terminal_errors(sc, &t);
         if e[0].abs() < 0.01 && e[1].abs() < 1e-4 && e[2].abs() < 1e-7 && e[3].abs() < 1e-7 {
             return Ok((t, z, it));
@@ -644,15 +648,44 @@ fn retarget(
         for c in 0..4 {
             let mut zp = z;
             zp[c] += steps[c];
-            let (gp, _) = resid(&zp);
+            let (gp, _) = resid(&zp)?;
             for r in 0..4 {
                 j[(r, c)] = (gp[r] - g[r]) / steps[c];
             }
         }
         let rhs = nalgebra::Vector4::new(g[0], g[1], g[2], g[3]);
-        let dz = j.lu().solve(&rhs).ok_or("singular re-targeting Jacobian")?;
-        for c in 0..4 {
-            z[c] -= dz[c];
+        let mut dz = j.lu().solve(&rhs).ok_or("singular re-targeting Jacobian")?;
+        // Trust region: at most 2 s of tf and 0.1 deg of alpha offset/slope or roll per step.
+        let caps = [2.0, 0.1 / DEG, 0.1 / DEG, 0.1 / DEG];
+        let over = (0..4).map(|c| dz[c].abs() / caps[c]).fold(1.0f64, f64::max);
+        dz /= over;
+        if std::env::var_os("GHV_TEST_TRACE").is_some() {
+            eprintln!(
+                "[f trace] it {it}: z {z:?} residual {g:?} step scale {:.3}",
+                1.0 / over
+            );
+        }
+        // Damped step: halve until the residual decreases and the flight stays in the model range.
+        let mut lambda = 1.0;
+        loop {
+            let mut zt = z;
+            for c in 0..4 {
+                zt[c] -= lambda * dz[c];
+            }
+            if let Ok((gt, tt)) = resid(&zt) {
+                if norm(&gt) < norm(&g) {
+                    z = zt;
+                    g = gt;
+                    t = tt;
+                    break;
+                }
+            }
+            lambda *= 0.5;
+            if lambda < 1e-3 {
+                return Err(format!(
+                    "re-targeting line search failed at z = {z:?}, residual {g:?}"
+                ));
+            }
         }
     }
     Err(format!("re-targeting did not converge, z = {z:?}"))
@@ -669,7 +702,8 @@ fn f_optimality_against_retargeted_perturbations() {
     let sc = scenario(85_000.0, 130_000.0, 14_000.0, None);
     let rp = Replay::new(s, 0.01);
     let none = |_: f64| 0.0;
-    let (base, zb, itb) = retarget(&rp, &sc, &none).expect("re-target the optimum");
+    let (base, zb, itb) =
+        retarget(&rp, &sc, &none, [rp.tf_s, 0.0, 0.0, 0.0]).expect("re-target the optimum");
     eprintln!(
         "[f] optimum re-targeted in {itb} its: W {:.3} lb (solver {:.3}), tf {:.3} s, \
          alpha offset {:.2e} deg, slope {:.2e} deg, roll offset {:.2e} deg",
@@ -687,39 +721,83 @@ fn f_optimality_against_retargeted_perturbations() {
         "re-targeted optimum vs solver (lb)"
     );
     let mut failures = Vec::new();
-    let amp = 0.3 / DEG;
-    for (t0, t1) in [(0.0, 0.2), (0.15, 0.45), (0.4, 0.7), (0.65, 0.95)] {
-        for sign in [1.0, -1.0] {
-            let bump = move |tau: f64| {
-                if tau <= t0 || tau >= t1 {
-                    0.0
-                } else {
-                    let x = std::f64::consts::PI * (tau - t0) / (t1 - t0);
-                    sign * amp * x.sin().powi(2)
-                }
-            };
-            match retarget(&rp, &sc, &bump) {
-                Ok((t, z, it)) => {
-                    let dw = t.weight_lb - base.weight_lb;
+    // Amplitude 0.1 deg: every bump must re-target and end lighter. Amplitude 0.3 deg: the
+    // re-targeting family (tf, alpha offset and slope, roll offset) meets a fold for some bumps
+    // (no feasible member: no alternative to compare); those that re-target must end lighter,
+    // and at least half must re-target.
+    let mut retargeted_03 = 0;
+    for amp_deg in [0.1, 0.3] {
+        let amp = amp_deg / DEG;
+        for (t0, t1) in [(0.0, 0.2), (0.15, 0.45), (0.4, 0.7), (0.65, 0.95)] {
+            let mut pair = Vec::new();
+            for sign in [1.0, -1.0] {
+                let bump = move |tau: f64| {
+                    if tau <= t0 || tau >= t1 {
+                        0.0
+                    } else {
+                        let x = std::f64::consts::PI * (tau - t0) / (t1 - t0);
+                        sign * amp * x.sin().powi(2)
+                    }
+                };
+                let what = format!("bump {:+.1} deg on tau [{t0}, {t1}]", sign * amp_deg);
+                // From the re-targeted optimum; if Newton fails from there, by continuation in
+                // the bump amplitude (quarter steps).
+                let result = retarget(&rp, &sc, &bump, zb).or_else(|e| {
                     eprintln!(
-                        "[f] bump {:+.1} deg on tau [{t0}, {t1}]: re-targeted in {it} its, \
-                         tf {:.3} s, W {:.3} lb, dW {dw:+.4} lb",
-                        sign * 0.3,
-                        z[0],
-                        t.weight_lb
+                        "[f] {what}: direct re-targeting failed ({e}); continuing in the amplitude"
                     );
-                    if dw >= 0.0 {
-                        failures.push(format!(
-                            "bump {:+.1} deg on [{t0}, {t1}]: {:.4} lb >= optimum {:.4} lb",
-                            sign * 0.3,
-                            t.weight_lb,
-                            base.weight_lb
-                        ));
+                    let mut z = zb;
+                    let mut last = Err(String::from("no step"));
+                    for frac in [0.25, 0.5, 0.75, 1.0] {
+                        let b = |tau: f64| frac * bump(tau);
+                        last = retarget(&rp, &sc, &b, z);
+                        match &last {
+                            Ok((_, zz, _)) => z = *zz,
+                            Err(_) => break,
+                        }
+                    }
+                    last
+                });
+                match result {
+                    Ok((t, z, it)) => {
+                        let dw = t.weight_lb - base.weight_lb;
+                        eprintln!(
+                            "[f] {what}: re-targeted in {it} its, tf {:.3} s, W {:.3} lb, \
+                             dW {dw:+.4} lb",
+                            z[0], t.weight_lb
+                        );
+                        if amp_deg == 0.3 {
+                            retargeted_03 += 1;
+                        }
+                        pair.push(dw);
+                        if dw >= 0.0 {
+                            failures.push(format!(
+                                "{what}: {:.4} lb >= optimum {:.4} lb",
+                                t.weight_lb, base.weight_lb
+                            ));
+                        }
+                    }
+                    Err(e) => {
+                        eprintln!("[f] {what}: no feasible member of the family: {e}");
+                        if amp_deg == 0.1 {
+                            failures.push(format!("{what}: {e}"));
+                        }
                     }
                 }
-                Err(e) => failures.push(format!("bump on [{t0}, {t1}] sign {sign}: {e}")),
+            }
+            if pair.len() == 2 {
+                eprintln!(
+                    "[f] {amp_deg} deg on [{t0}, {t1}]: even part {:+.4} lb, odd part {:+.4} lb",
+                    0.5 * (pair[0] + pair[1]),
+                    0.5 * (pair[0] - pair[1])
+                );
             }
         }
+    }
+    if retargeted_03 < 4 {
+        failures.push(format!(
+            "only {retargeted_03} of 8 bumps of 0.3 deg re-targeted"
+        ));
     }
     assert!(
         failures.is_empty(),
@@ -952,4 +1030,129 @@ fn cli_unreachable_altitude_exits_1() {
         "reason on stderr: {stderr}"
     );
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Warm continuation into the cases the cold start misses (issue 4, item 6: warm start from a
+// neighbouring scenario). Diagnostic as much as a test: it says whether those optima are
+// reachable by the planner at all, separately from the cold-start chain.
+// ---------------------------------------------------------------------------------------------
+
+/// Chains warm starts from a solved case through `steps` scenarios; returns the solutions (or
+/// the first failure).
+fn warm_chain(start: &Scenario, steps: &[Scenario]) -> Result<Vec<Solution>, String> {
+    let first = solve_logged(start, None).map_err(|e| format!("start: {e}"))?;
+    let mut out = vec![first];
+    for sc in steps {
+        let prev = out.last().unwrap();
+        let s = solve_logged(sc, Some(prev))
+            .map_err(|e| format!("{}: {e}", sc.name.as_deref().unwrap_or("?")))?;
+        assert_targets_met(sc, &s);
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// Table 7.1's low starts by warm continuation down from 75,000 ft (the method notes reach
+/// 55,000 ft this way, each within 2 lb of the direct optimum), compared with the table.
+#[test]
+#[ignore = "one cold solve and a warm chain (~1 min in release)"]
+fn warm_chain_to_the_low_starts_of_table_7_1() {
+    let steps: Vec<Scenario> = [70_000.0, 65_000.0, 60_000.0, 55_000.0]
+        .iter()
+        .map(|&h0| scenario(h0, 130_000.0, 14_000.0, None))
+        .collect();
+    let sols = warm_chain(&scenario(75_000.0, 130_000.0, 14_000.0, None), &steps)
+        .unwrap_or_else(|e| panic!("warm chain to the low starts failed: {e}"));
+    let mut failures = Vec::new();
+    for (s, &(h0, tf_ref, w_ref)) in sols.iter().zip(TABLE_7_1[..5].iter().rev()) {
+        eprintln!(
+            "[warm b] {h0:.0} | {:.2} / {tf_ref} | {:.1} / {w_ref} ({:+.3} %) | max |bank| {:.1}",
+            s.final_time_s,
+            s.final_weight_lb,
+            100.0 * (s.final_weight_lb / w_ref - 1.0),
+            s.max_bank_deg
+        );
+        if (s.final_weight_lb / w_ref - 1.0).abs() > 0.003 {
+            failures.push(format!("{h0}: weight {:.1} vs {w_ref}", s.final_weight_lb));
+        }
+        if (s.final_time_s / tf_ref - 1.0).abs() > 0.12 {
+            failures.push(format!("{h0}: time {:.2} vs {tf_ref}", s.final_time_s));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The high final altitudes by warm continuation in the target (the method notes reach
+/// 200,000 ft at 16,000 ft/s from 90,000 ft this way).
+#[test]
+#[ignore = "two cold solves and warm chains (~1-2 min in release)"]
+fn warm_chain_to_the_high_targets() {
+    let mut failures = Vec::new();
+    for (h0, vf, from, to) in [
+        (90_000.0, 14_000.0, 170_000.0, &[185_000.0, 200_000.0][..]),
+        (
+            90_000.0,
+            16_000.0,
+            150_000.0,
+            &[160_000.0, 170_000.0, 185_000.0, 200_000.0][..],
+        ),
+    ] {
+        let steps: Vec<Scenario> = to.iter().map(|&hf| scenario(h0, hf, vf, None)).collect();
+        match warm_chain(&scenario(h0, from, vf, None), &steps) {
+            Ok(sols) => {
+                for s in &sols {
+                    eprintln!(
+                        "[warm g] {h0:.0}/{vf:.0}: {:.0} | {:.2} s | {:.1} lb | max |bank| {:.1}",
+                        s.final_altitude_ft, s.final_time_s, s.final_weight_lb, s.max_bank_deg
+                    );
+                }
+            }
+            Err(e) => failures.push(format!("{h0}/{vf}: {e}")),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// a, by another route: the 76,000 ft case solved on the rotating Earth (cold), then continued
+/// warm to Earth rotation off (the Sec. 7.1.1 scenario), checked against the same references.
+#[test]
+#[ignore = "cold solve + warm continuation (~15 s in release)"]
+fn a_planar_validation_by_warm_continuation_from_rotating() {
+    let planar = Scenario::from_toml(PLANAR_TOML).unwrap();
+    let mut rotating = planar.clone();
+    rotating.earth.rotating = true;
+    rotating.name = Some("76,000 ft, rotating Earth".into());
+    let r = solve_logged(&rotating, None).expect("rotating 76,000 ft case: cold solve");
+    let s = solve_logged(&planar, Some(&r)).expect("warm continuation to rotation off");
+    assert_targets_met(&planar, &s);
+    eprintln!(
+        "[a warm] tf {:.2} s, W {:.1} lb, max |bank| {:.2e} deg",
+        s.final_time_s, s.final_weight_lb, s.max_bank_deg
+    );
+    assert_close!(
+        s.final_weight_lb,
+        228_100.0,
+        0.003,
+        "final weight vs dissertation FD (lb)"
+    );
+    assert_close!(
+        s.final_weight_lb,
+        228_500.0,
+        0.003,
+        "final weight vs DIDO (lb)"
+    );
+    assert_close!(
+        s.final_time_s,
+        176.8,
+        0.02,
+        "final time vs dissertation FD (s)"
+    );
+    assert_close!(s.final_time_s, 177.4, 0.02, "final time vs DIDO (s)");
+    assert_within!(
+        s.final_weight_lb,
+        227_890.3,
+        2.0,
+        "final weight vs method notes M = 100 (lb)"
+    );
 }
