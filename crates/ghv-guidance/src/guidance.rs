@@ -24,8 +24,11 @@ use ghv_core::units::Scales;
 use ghv_core::Error;
 use serde::Serialize;
 
-/// Newton iteration cap of each re-plan attempt.
+/// Newton iteration cap of a re-plan's main attempt.
 pub const MAX_NEWTON_ITERATIONS: usize = 15;
+
+/// Newton iteration cap of the other attempt (see [`Guidance::cycle`]).
+pub const RETRY_NEWTON_ITERATIONS: usize = 10;
 
 /// A line-search stall at or below this `max |E|` (nondimensional) is accepted as converged.
 pub const ACCEPT_RESIDUAL: f64 = 1e-7;
@@ -185,8 +188,8 @@ pub struct CycleRecord {
     pub status: String,
     /// Newton iterations (over all attempts).
     pub iterations: usize,
-    /// Which attempt converged (1: local search in the cycle's final-time mode, 2: global
-    /// search, 3: free final time in the held phase); 0 when all failed.
+    /// Which attempt converged (1: the main one; 2: the retry: global search in the free phase,
+    /// free final time in the held phase); 0 when both failed.
     pub attempt: usize,
     /// `max |E|` of the accepted (or the last failed) solve.
     pub residual: f64,
@@ -465,11 +468,14 @@ impl Guidance {
         Ok(())
     }
 
-    /// The re-plan: up to three attempts from the same warm start, each with at most
-    /// [`MAX_NEWTON_ITERATIONS`] Newton iterations: (1) local control search, the cycle's
-    /// final-time mode; (2) global control search; (3) in the held-final-time phase, free final
-    /// time (the new final time is then held from the next cycle on). A solve that stalls in its
-    /// line search with `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor).
+    /// The re-plan: two attempts from the same warm start. Free-final-time phase: (1) local
+    /// control search, at most [`MAX_NEWTON_ITERATIONS`] Newton iterations; (2) global control
+    /// search, at most [`RETRY_NEWTON_ITERATIONS`]. Held phase: (1) fixed final time, local
+    /// search, at most [`RETRY_NEWTON_ITERATIONS`]; (2) free final time, at most
+    /// [`MAX_NEWTON_ITERATIONS`] (under dispersions the held final time stops being reachable;
+    /// the new final time is then held from the next cycle on). A solve that stalls in its line
+    /// search with `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor). At most
+    /// 25 Newton iterations per cycle.
     fn replan(
         &mut self,
         models: &Models<'_>,
@@ -480,18 +486,20 @@ impl Guidance {
     ) -> Result<(Plan, usize, usize, f64), (String, usize, f64)> {
         let mut total = 0usize;
         let mut last = (String::new(), f64::INFINITY);
-        let attempts: &[(ControlSearch, bool)] = if free {
-            &[(ControlSearch::Local, true), (ControlSearch::Global, true)]
+        let attempts: &[(ControlSearch, bool, usize)] = if free {
+            &[
+                (ControlSearch::Local, true, MAX_NEWTON_ITERATIONS),
+                (ControlSearch::Global, true, RETRY_NEWTON_ITERATIONS),
+            ]
         } else {
             &[
-                (ControlSearch::Local, false),
-                (ControlSearch::Global, false),
-                (ControlSearch::Local, true),
+                (ControlSearch::Local, false, RETRY_NEWTON_ITERATIONS),
+                (ControlSearch::Local, true, MAX_NEWTON_ITERATIONS),
             ]
         };
         let mut newton = default_bvp_settings();
-        newton.max_iterations = MAX_NEWTON_ITERATIONS;
-        for (i, &(search, free_i)) in attempts.iter().enumerate() {
+        for (i, &(search, free_i, cap)) in attempts.iter().enumerate() {
+            newton.max_iterations = cap;
             self.warm_start(t_s, free_i, to_go_s)
                 .map_err(|e| (e, total, f64::INFINITY))?;
             let mut settings = self.settings;

@@ -1,0 +1,435 @@
+//! Closed-loop guidance (issue 6, dissertation Sec. 7.2): the throttle law, the plan
+//! interpolation and the `ghv simulate` contract (fast), and validation a-c (slow, `#[ignore]`d:
+//! `cargo test --release --test integration -- --ignored guidance`).
+//!
+//! Every slow case prints one `[sim]` line: final time, weight, terminal errors, constraint
+//! margins and re-plan statistics (count, failures, median / max wall time).
+
+use ghv_core::dynamics::{state_derivative, Control, Environment};
+use ghv_guidance::guidance::PlanCommands;
+use ghv_guidance::plan::{scenario_params, ModelSet};
+use ghv_guidance::sim::{simulate_with, Nominal, SimOptions, SimResult, TailMode};
+use ghv_guidance::throttle::{ThrottleLaw, FULL_THROTTLE};
+use ghv_guidance::Scenario;
+use std::process::Command;
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+fn run_ghv(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args(args)
+        .output()
+        .expect("run ghv");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp_toml(tag: &str, text: &str) -> std::path::PathBuf {
+    let p = std::env::temp_dir().join(format!("ghv-gd-{}-{tag}.toml", std::process::id()));
+    std::fs::write(&p, text).expect("write temp scenario");
+    p
+}
+
+/// The nominal case with the shipped guidance and truth winds.
+fn windy(name: &str) -> Scenario {
+    let mut sc = Scenario::nominal();
+    sc.name = Some(name.into());
+    sc.guidance.wind = "default".into();
+    sc.truth.wind = "default".into();
+    sc
+}
+
+fn line(label: &str, r: &SimResult) -> String {
+    format!(
+        "[sim] {label:<28} {:<11} met {:<5} tf {:7.2} s  W {:9.1} lb  (plan {:6.2} s {:9.1} lb)  \
+         dh {:+7.1} ft  dV {:+6.2} ft/s  di {:+.4}  dgam {:+.4} deg  alpha {:.2}..{:.2} deg  \
+         max qbar {:6.1} psf  min phi {:.3}  re-plans {} ({} failed) median {:.1} ms max {:.1} ms",
+        r.mode,
+        r.targets_met,
+        r.final_time_s,
+        r.final_weight_lb,
+        r.plan_final_time_s,
+        r.plan_final_weight_lb,
+        r.altitude_error_ft,
+        r.speed_error_ft_s,
+        r.inclination_error_deg,
+        r.flight_path_error_deg,
+        r.min_alpha_deg,
+        r.max_alpha_deg,
+        r.max_qbar_psf,
+        r.min_throttle,
+        r.replans,
+        r.replan_failures,
+        r.replan_ms_median,
+        r.replan_ms_max
+    )
+}
+
+fn closed() -> SimOptions {
+    SimOptions::default()
+}
+
+fn open() -> SimOptions {
+    SimOptions {
+        open_loop: true,
+        tail: TailMode::default(),
+    }
+}
+
+/// How far outside the `[tolerance]` box a run ended, as multiples of each tolerance (<= 1: met).
+fn worst_ratio(sc: &Scenario, r: &SimResult) -> f64 {
+    let t = &sc.tolerance;
+    [
+        r.altitude_error_ft.abs() / t.altitude_ft,
+        r.speed_error_ft_s.abs() / t.speed_ft_s,
+        r.inclination_error_deg.abs() / t.inclination_deg,
+        r.flight_path_error_deg.abs() / t.flight_path_deg,
+    ]
+    .into_iter()
+    .fold(0.0, f64::max)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fast tests.
+// ---------------------------------------------------------------------------------------------
+
+/// The q-bar law: full throttle far below the limit; eta_min (and T(phi) = eta_min T(2)) far
+/// above it; in between T(phi) = eta T(2) with eta increasing with the limit, and the first-order
+/// prediction q + (d1 + d2 eta) delta landing on the limit (checked by flying delta with RK4 at
+/// small delta).
+#[test]
+fn throttle_law_eqs_4_73_to_4_82() {
+    let sc = Scenario::nominal();
+    let (p, scales) = scenario_params(&sc).unwrap();
+    let env = Environment {
+        scales,
+        omega: p.omega,
+    };
+    let set = ModelSet::default();
+    let models = set.models();
+    let x = p.initial_state().unwrap();
+    let u = Control {
+        alpha: 8.0 / DEG,
+        roll: 0.0,
+    };
+    let (_, aux) = state_derivative(&models, &env, &x, &u, FULL_THROTTLE).unwrap();
+    let q0 = aux.qbar_psf;
+    let t2 = aux.thrust_lbf;
+    let law = |q: f64, delta: f64| ThrottleLaw {
+        qbar_max_psf: Some(q),
+        lookahead_s: delta,
+        eta_min: 0.1,
+    };
+    let none = ThrottleLaw {
+        qbar_max_psf: None,
+        lookahead_s: 5.0,
+        eta_min: 0.1,
+    };
+    let c = none.command(&models, &env, &x, &u).unwrap();
+    assert_eq!((c.eta, c.phi), (1.0, FULL_THROTTLE));
+    let c = law(10.0 * q0, 5.0).command(&models, &env, &x, &u).unwrap();
+    assert_eq!((c.eta, c.phi), (1.0, FULL_THROTTLE));
+    let thrust = |phi: f64| {
+        state_derivative(&models, &env, &x, &u, phi)
+            .unwrap()
+            .1
+            .thrust_lbf
+    };
+    let c = law(0.5 * q0, 5.0).command(&models, &env, &x, &u).unwrap();
+    assert_eq!(c.eta, 0.1);
+    assert_close!(thrust(c.phi), 0.1 * t2, 1e-9, "T(phi) = eta_min T(2)");
+    // In between: eta is the fraction of the full-thrust q-bar rate that lands the first-order
+    // prediction on the limit, and flying delta at that throttle ends on it.
+    let delta = 0.5;
+    let fly = |phi: f64| {
+        let h = scales.time(delta / 10.0);
+        let mut y = x;
+        let mut f = |_t: f64, s: &[f64; 7]| Ok(state_derivative(&models, &env, s, &u, phi)?.0);
+        for _ in 0..10 {
+            y = ghv_core::dynamics::rk4_step(&mut f, 0.0, &y, h).unwrap();
+        }
+        state_derivative(&models, &env, &y, &u, phi)
+            .unwrap()
+            .1
+            .qbar_psf
+    };
+    let (rate0, rate2) = ((fly(0.0) - q0) / delta, (fly(FULL_THROTTLE) - q0) / delta);
+    assert!(rate2 > rate0, "thrust raises the q-bar rate");
+    let mut last_eta = 0.0;
+    for frac in [0.3, 0.6, 0.9] {
+        let qmax = q0 + delta * (rate0 + frac * (rate2 - rate0));
+        let c = law(qmax, delta).command(&models, &env, &x, &u).unwrap();
+        assert_within!(c.eta, frac, 0.02, format!("eta at qmax {qmax}"));
+        assert!(c.eta > last_eta, "eta grows with the limit");
+        last_eta = c.eta;
+        assert_close!(thrust(c.phi), c.eta * t2, 1e-9, "T(phi) = eta T(2)");
+        assert_within!(
+            fly(c.phi),
+            qmax,
+            0.02 * (rate2 - rate0) * delta,
+            "q(t + delta) vs the limit (psf)"
+        );
+    }
+}
+
+/// Plan commands interpolate linearly in time, roll the shorter way round, held outside; the
+/// speed schedule maps the plan's speed to the same.
+#[test]
+fn plan_commands_interpolate() {
+    let c = PlanCommands {
+        times_s: vec![10.0, 11.0, 13.0],
+        alpha: vec![0.1, 0.2, 0.4],
+        roll: vec![179.0 / DEG, -179.0 / DEG, -170.0 / DEG],
+        speeds: vec![1.0, 2.0, 3.0],
+        heights: vec![0.0, 0.001, 0.002],
+        gammas: vec![0.0, 0.01, 0.0],
+    };
+    let a = c.at(10.5);
+    assert_within!(a.alpha, 0.15, 1e-15, "alpha");
+    assert_within!(a.roll.abs() * DEG, 180.0, 1e-9, "roll across +-180");
+    assert_eq!(c.at(0.0).alpha, 0.1);
+    assert_eq!(c.at(99.0).alpha, 0.4);
+    let r = c.reference_at_speed(2.5).unwrap();
+    assert_within!(r.attitude.alpha, 0.3, 1e-12, "alpha at speed");
+    assert_within!(r.height, 0.0015, 1e-15, "height at speed");
+    let bad = PlanCommands {
+        speeds: vec![1.0, 1.0, 3.0],
+        ..c
+    };
+    assert!(bad.reference_at_speed(2.0).is_none());
+}
+
+/// `ghv simulate`: invalid scenarios (unknown keys in the new sections, bad values) and bad
+/// options exit 2.
+#[test]
+fn cli_simulate_invalid_exits_2() {
+    for (tag, text, key) in [
+        ("truth-key", "[truth]\ndensity = 0.9\n", "density"),
+        ("guidance-key", "[guidance]\nrate = 2.0\n", "rate"),
+        ("tol-key", "[tolerance]\naltitude = 1.0\n", "altitude"),
+        ("bad-step", "[truth]\nstep_s = 0.0\n", "truth.step_s"),
+        (
+            "bad-wind",
+            "[truth]\nwind = \"/nonexistent.csv\"\n",
+            "truth.wind",
+        ),
+    ] {
+        let p = temp_toml(tag, text);
+        let (code, _, err) = run_ghv(&["simulate", p.to_str().unwrap(), "--json"]);
+        assert_eq!(code, Some(2), "{tag}: {err}");
+        assert!(err.contains(key), "{tag}: {err}");
+    }
+    let (code, _, _) = run_ghv(&["simulate", "--tail", "bogus"]);
+    assert_eq!(code, Some(2));
+    let (code, _, _) = run_ghv(&["simulate", "--frobnicate"]);
+    assert_eq!(code, Some(2));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Slow tests (release).
+// ---------------------------------------------------------------------------------------------
+
+/// (a) Table 7.6: the nominal case with guidance and truth winds ("default" both): targets met,
+/// closed-loop final weight within 0.3 % of the plan's, histories close to the plan's, and the
+/// run deterministic.
+#[test]
+#[ignore = "cold plan + three simulations (~30 s in release)"]
+fn a_table_7_6_nominal_closed_loop() {
+    let sc = windy("table 7.6");
+    let nominal = Nominal::plan(&sc).expect("nominal plan");
+    let cl = simulate_with(&sc, &nominal, &closed()).expect("closed loop");
+    let ol = simulate_with(&sc, &nominal, &open()).expect("open loop");
+    eprintln!("{}", line("table 7.6", &cl));
+    eprintln!("{}", line("table 7.6", &ol));
+    assert!(cl.targets_met, "closed loop misses the targets");
+    assert_eq!(
+        cl.replan_failures, 0,
+        "re-plan failures on the nominal case"
+    );
+    assert_close!(
+        cl.final_weight_lb,
+        cl.plan_final_weight_lb,
+        0.003,
+        "closed-loop final weight vs the plan's"
+    );
+    // Histories close to the plan's: altitude and weight at the plan's node times.
+    let ph = &nominal.solution.histories;
+    let (ct, ch, cw) = (
+        &cl.histories["time_s"],
+        &cl.histories["altitude_ft"],
+        &cl.histories["weight_lb"],
+    );
+    let interp = |t: f64, y: &[f64]| -> f64 {
+        let k = ct.partition_point(|&s| s <= t).clamp(1, ct.len() - 1);
+        let w = ((t - ct[k - 1]) / (ct[k] - ct[k - 1])).clamp(0.0, 1.0);
+        y[k - 1] + w * (y[k] - y[k - 1])
+    };
+    let (mut dh, mut dw) = (0.0f64, 0.0f64);
+    for (i, &t) in ph["time_s"].iter().enumerate() {
+        if t > cl.final_time_s {
+            break;
+        }
+        dh = dh.max((interp(t, ch) - ph["altitude_ft"][i]).abs());
+        dw = dw.max((interp(t, cw) - ph["weight_lb"][i]).abs());
+    }
+    eprintln!(
+        "[sim] table 7.6: largest difference to the plan: altitude {dh:.0} ft, weight {dw:.0} lb"
+    );
+    assert!(dh < 1_000.0, "altitude history {dh} ft from the plan's");
+    assert!(dw < 1_000.0, "weight history {dw} lb from the plan's");
+    // Deterministic.
+    let again = simulate_with(&sc, &nominal, &closed()).expect("closed loop again");
+    assert_eq!(
+        cl.histories, again.histories,
+        "histories differ between two runs"
+    );
+    assert_eq!(cl.final_weight_lb, again.final_weight_lb);
+}
+
+/// (b) Dispersions (Tables 7.8, 7.10, 7.12, 7.14): the closed loop meets the targets in every
+/// case; the nominal commands flown open loop miss them (by the printed amounts).
+#[test]
+#[ignore = "cold plan + 14 simulations (~2-3 min in release)"]
+fn b_dispersions_closed_loop_meets_open_loop_misses() {
+    let base = windy("dispersion");
+    let nominal = Nominal::plan(&base).expect("nominal plan");
+    type Edit = fn(&mut Scenario);
+    let cases: [(&str, Edit); 7] = [
+        ("density x0.90", |s| s.truth.density_factor = 0.9),
+        ("density x1.10", |s| s.truth.density_factor = 1.1),
+        ("density sinusoid (7.5)", |s| {
+            s.truth.density_sinusoid = true
+        }),
+        ("thrust x0.90", |s| s.truth.thrust_factor = 0.9),
+        ("thrust x1.20", |s| s.truth.thrust_factor = 1.2),
+        ("CL0 x0.90", |s| s.truth.cl0_factor = 0.9),
+        ("CL0 x1.10", |s| s.truth.cl0_factor = 1.1),
+    ];
+    let mut missed_closed = Vec::new();
+    let mut met_open = Vec::new();
+    for (label, edit) in cases {
+        let mut sc = base.clone();
+        edit(&mut sc);
+        let cl = simulate_with(&sc, &nominal, &closed()).expect("closed loop");
+        let ol = simulate_with(&sc, &nominal, &open()).expect("open loop");
+        eprintln!("{}", line(label, &cl));
+        eprintln!(
+            "{}  (worst error {:.1} x tolerance)",
+            line(label, &ol),
+            worst_ratio(&sc, &ol)
+        );
+        if !cl.targets_met {
+            missed_closed.push(label);
+        }
+        if ol.targets_met {
+            met_open.push(label);
+        }
+    }
+    assert!(
+        missed_closed.is_empty(),
+        "closed loop missed: {missed_closed:?}"
+    );
+    assert!(
+        met_open.is_empty(),
+        "open loop met the targets anyway: {met_open:?}"
+    );
+}
+
+/// (c) Table 7.7 on the 16,000 ft/s case: alpha <= 8.25 and 8.75 deg, q-bar <= 1000 psf, and
+/// both: honoured throughout (q-bar by the first-order throttle law: the largest overshoot is
+/// printed and held under 1 %), targets met.
+#[test]
+#[ignore = "five cold plans + simulations (~2 min in release)"]
+fn c_table_7_7_constraints_16k() {
+    type Edit = fn(&mut Scenario);
+    let cases: [(&str, Edit); 5] = [
+        ("16k none", |_| {}),
+        ("16k alpha <= 8.25", |s| {
+            s.constraints.alpha_max_deg = Some(8.25)
+        }),
+        ("16k alpha <= 8.75", |s| {
+            s.constraints.alpha_max_deg = Some(8.75)
+        }),
+        ("16k qbar <= 1000", |s| {
+            s.guidance.qbar_max_psf = Some(1000.0)
+        }),
+        ("16k alpha <= 8.25, qbar <= 1000", |s| {
+            s.constraints.alpha_max_deg = Some(8.25);
+            s.guidance.qbar_max_psf = Some(1000.0);
+        }),
+    ];
+    let mut bad = Vec::new();
+    for (label, edit) in cases {
+        let mut sc = windy(label);
+        sc.target.speed_ft_s = 16_000.0;
+        edit(&mut sc);
+        let nominal = Nominal::plan(&sc).expect("nominal plan");
+        let r = simulate_with(&sc, &nominal, &closed()).expect("closed loop");
+        eprintln!(
+            "{}  qbar overshoot {:?} psf",
+            line(label, &r),
+            r.qbar_overshoot_psf
+        );
+        if !r.targets_met {
+            bad.push(format!("{label}: targets missed"));
+        }
+        if let Some(a) = sc.constraints.alpha_max_deg {
+            if r.max_alpha_deg > a + 1e-9 {
+                bad.push(format!("{label}: alpha {} > {a}", r.max_alpha_deg));
+            }
+        }
+        if let Some(q) = sc.guidance.qbar_max_psf {
+            if r.max_qbar_psf > 1.01 * q {
+                bad.push(format!("{label}: qbar {} > 1.01 x {q}", r.max_qbar_psf));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:?}");
+}
+
+/// `ghv simulate --json` on the nominal case without winds: exit 0 and the contract's fields.
+#[test]
+#[ignore = "cold plan + simulation through the CLI (~15 s in release)"]
+fn cli_simulate_json_fields() {
+    let p = temp_toml("nominal", "name = \"nominal\"\n");
+    let (code, out, err) = run_ghv(&["simulate", p.to_str().unwrap(), "--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    for k in [
+        "targets_met",
+        "final_time_s",
+        "final_weight_lb",
+        "final_altitude_ft",
+        "final_inertial_speed_ft_s",
+        "final_inclination_deg",
+        "final_flight_path_deg",
+        "max_alpha_deg",
+        "max_qbar_psf",
+        "min_throttle",
+        "replans",
+        "replan_failures",
+        "replan_ms_median",
+        "replan_ms_max",
+        "histories",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    for k in [
+        "time_s",
+        "altitude_ft",
+        "inertial_speed_ft_s",
+        "alpha_deg",
+        "roll_deg",
+        "qbar_psf",
+        "weight_lb",
+        "thrust_lbf",
+        "throttle",
+    ] {
+        let h = v["histories"][k].as_array().expect(k);
+        assert!(h.len() > 300, "{k}: {} points", h.len());
+    }
+    assert_eq!(v["targets_met"], serde_json::Value::Bool(true));
+}
