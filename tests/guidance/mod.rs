@@ -433,3 +433,62 @@ fn cli_simulate_json_fields() {
     }
     assert_eq!(v["targets_met"], serde_json::Value::Bool(true));
 }
+
+/// (d) Guidance efficiency, no wind (guidance and truth): for each dispersion of (b) the
+/// closed-loop final weight against the optimum of the perturbed model (planned with the truth
+/// models): not above it beyond 0.02 %, within 0.5 % of it. The guidance plans with the nominal
+/// models; it only sees the state.
+#[test]
+#[ignore = "eight cold plans + seven simulations (~3 min in release)"]
+fn d_guidance_efficiency_against_the_perturbed_optimum() {
+    let base = Scenario::nominal();
+    let nominal = Nominal::plan(&base).expect("nominal plan");
+    type Edit = fn(&mut Scenario);
+    let cases: [(&str, Edit); 7] = [
+        ("density x0.90", |s| s.truth.density_factor = 0.9),
+        ("density x1.10", |s| s.truth.density_factor = 1.1),
+        ("density sinusoid (7.5)", |s| {
+            s.truth.density_sinusoid = true
+        }),
+        ("thrust x0.90", |s| s.truth.thrust_factor = 0.9),
+        ("thrust x1.20", |s| s.truth.thrust_factor = 1.2),
+        ("CL0 x0.90", |s| s.truth.cl0_factor = 0.9),
+        ("CL0 x1.10", |s| s.truth.cl0_factor = 1.1),
+    ];
+    let mut bad = Vec::new();
+    for (label, edit) in cases {
+        let mut sc = base.clone();
+        edit(&mut sc);
+        let mut planner = ghv_guidance::Planner::new();
+        planner.models.atmosphere = ghv_core::atmosphere::Us76 {
+            density_factor: sc.truth.density_factor,
+            density_sinusoid: sc.truth.density_sinusoid,
+        };
+        planner.models.engine.thrust_factor = sc.truth.thrust_factor;
+        planner.models.aero.cl0_factor = sc.truth.cl0_factor;
+        let best = planner.solve(&sc, Some(&nominal.solution));
+        let best = match best {
+            Ok(b) => b,
+            Err(_) => planner.solve(&sc, None).expect("perturbed optimum"),
+        };
+        let cl = simulate_with(&sc, &nominal, &closed()).expect("closed loop");
+        let rel = (cl.final_weight_lb - best.final_weight_lb) / best.final_weight_lb;
+        eprintln!(
+            "{}  optimum {:.1} lb at {:.2} s: closed loop {:+.3} %",
+            line(label, &cl),
+            best.final_weight_lb,
+            best.final_time_s,
+            100.0 * rel
+        );
+        if !cl.targets_met {
+            bad.push(format!("{label}: targets missed"));
+        }
+        if rel > 2e-4 {
+            bad.push(format!("{label}: {:.3} % above the optimum", 100.0 * rel));
+        }
+        if rel < -5e-3 {
+            bad.push(format!("{label}: {:.3} % below the optimum", 100.0 * rel));
+        }
+    }
+    assert!(bad.is_empty(), "{bad:?}");
+}

@@ -30,6 +30,9 @@ pub const MAX_NEWTON_ITERATIONS: usize = 15;
 /// Newton iteration cap of the other attempt (see [`Guidance::cycle`]).
 pub const RETRY_NEWTON_ITERATIONS: usize = 10;
 
+/// A re-plan: (plan, Newton iterations, attempt, residual), or (status, iterations, residual).
+type ReplanResult = Result<(Plan, usize, usize, f64), (String, usize, f64)>;
+
 /// A line-search stall at or below this `max |E|` (nondimensional) is accepted as converged.
 pub const ACCEPT_RESIDUAL: f64 = 1e-7;
 
@@ -483,7 +486,7 @@ impl Guidance {
         x: &[f64; 7],
         free: bool,
         to_go_s: f64,
-    ) -> Result<(Plan, usize, usize, f64), (String, usize, f64)> {
+    ) -> ReplanResult {
         let mut total = 0usize;
         let mut last = (String::new(), f64::INFINITY);
         let attempts: &[(ControlSearch, bool, usize)] = if free {

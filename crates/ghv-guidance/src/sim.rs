@@ -275,7 +275,7 @@ pub fn track_correction(
     for i in 0..3 {
         a_alpha += r[i] / rn * (fp[3 + i] - fm[3 + i]) / (2.0 * d);
     }
-    if !(a_alpha > 1e-9) {
+    if a_alpha.is_nan() || a_alpha <= 1e-9 {
         return Ok(0.0);
     }
     // Nondimensional frequency: w [1/s] times the time unit.
