@@ -54,7 +54,7 @@ def plot(
     elif len(labels) != len(sols):
         raise ValueError(f"{len(labels)} labels for {len(sols)} solutions")
 
-    fig = Figure(figsize=(10, 9), layout="constrained", dpi=dpi)
+    fig = Figure(figsize=(9, 7.5), layout="constrained", dpi=dpi)
     axes = fig.subplots(3, 2, sharex=True).ravel()
     for s, label in zip(sols, labels):
         h = s.histories
