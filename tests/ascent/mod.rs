@@ -312,12 +312,51 @@ fn a_planar_validation_sec_7_1_1() {
     let sc = Scenario::from_toml(PLANAR_TOML).unwrap();
     let s = solve_logged(&sc, None).expect("planar validation: cold solve");
     assert_targets_met(&sc, &s);
-    // Planar: the heading stays at the launch azimuth within a hair, no bank.
-    let hd = &s.histories["heading_deg"];
-    let spread = hd.iter().fold(0.0f64, |a, h| a.max((h - hd[0]).abs()));
+    // Planar: the orbital plane stays put (inclination constant over the nodes; the heading from
+    // north drifts along the great circle by itself), and the lift stays in the vertical plane
+    // (bank 0 or 180 deg).
+    let incl: Vec<f64> = s
+        .nodes
+        .iter()
+        .map(|y| frames::inclination(&[y[0], y[1], y[2]], &[y[3], y[4], y[5]]) * DEG)
+        .collect();
+    let incl_spread = incl.iter().fold(0.0f64, |a, i| a.max((i - incl[0]).abs()));
+    let max_sin_bank = s.histories["bank_deg"]
+        .iter()
+        .fold(0.0f64, |a, b| a.max((b / DEG).sin().abs()));
+    let inverted = s.histories["bank_deg"]
+        .iter()
+        .filter(|b| b.abs() > 90.0)
+        .count();
     eprintln!(
-        "[a] tf {:.2} s, W {:.1} lb, heading spread {:.2e} deg, max |bank| {:.2e} deg",
-        s.final_time_s, s.final_weight_lb, spread, s.max_bank_deg
+        "[a] tf {:.2} s, W {:.1} lb, inclination spread {incl_spread:.2e} deg, max |sin bank| \
+         {max_sin_bank:.2e}, {inverted} of {} nodes at bank 180 deg",
+        s.final_time_s,
+        s.final_weight_lb,
+        s.nodes.len()
+    );
+    // The a-posteriori check of d on this case too (the node controls re-flown by RK4).
+    let rp = Replay::new(&s, 0.01);
+    // Diagnostic: the same alpha history with the lift kept up (roll 0 at every node).
+    match rp.fly(rp.tf_s, &|tau| (rp.control(tau, Interp::Linear).0, 0.0)) {
+        Ok(t0) => {
+            let e0 = terminal_errors(&sc, &t0);
+            eprintln!(
+                "[a] RK4 with roll 0 everywhere: altitude {:+.2} ft, speed {:+.3} ft/s, flight \
+                 path {:+.5} deg, inclination {:+.6} deg, weight {:.1} lb",
+                e0[0], e0[1], e0[2], e0[3], t0.weight_lb
+            );
+        }
+        Err(e) => eprintln!("[a] RK4 with roll 0 everywhere: {e}"),
+    }
+    let t = rp
+        .fly(rp.tf_s, &|tau| rp.control(tau, Interp::Linear))
+        .expect("RK4 re-integration with the reported (alpha, bank) history");
+    let e = terminal_errors(&sc, &t);
+    eprintln!(
+        "[a] RK4 re-integration (linear controls): altitude {:+.2} ft, speed {:+.3} ft/s, \
+         flight path {:+.5} deg, inclination {:+.6} deg, weight {:.1} lb",
+        e[0], e[1], e[2], e[3], t.weight_lb
     );
     assert_close!(
         s.final_weight_lb,
@@ -351,10 +390,17 @@ fn a_planar_validation_sec_7_1_1() {
         "final weight vs direct collocation (lb)"
     );
     assert!(
-        s.max_bank_deg < 1e-3,
-        "planar case banks: {} deg",
-        s.max_bank_deg
+        incl_spread < 1e-6,
+        "inclination drifts by {incl_spread} deg"
     );
+    assert!(
+        max_sin_bank < 1e-6,
+        "lift leaves the vertical plane: |sin bank| {max_sin_bank}"
+    );
+    assert_within!(e[0], 0.0, 100.0, "RK4 final altitude error (ft)");
+    assert_within!(e[1], 0.0, 5.0, "RK4 final speed error (ft/s)");
+    assert_within!(e[2], 0.0, 0.05, "RK4 final flight-path error (deg)");
+    assert_within!(e[3], 0.0, 0.01, "RK4 final inclination error (deg)");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -990,12 +1036,13 @@ fn cli_nominal_json() {
     );
 }
 
-/// An altitude the engine cannot reach (400,000 ft: no air, no thrust) fails with exit 1 and a
-/// one-line reason, within a cap (no hang).
+/// A target the engine cannot reach (26,000 ft/s: beyond the scramjet model's Mach range at
+/// 130,000 ft) fails with exit 1 and a one-line reason, within a cap (no hang). (400,000 ft is
+/// no such target: the solver reaches it by a zoom climb, 209 s, 226,289 lb.)
 #[test]
 #[ignore = "failing solve through the CLI (up to a few minutes)"]
-fn cli_unreachable_altitude_exits_1() {
-    let p = temp_toml("unreachable", "[target]\naltitude_ft = 400000.0\n");
+fn cli_unreachable_target_exits_1() {
+    let p = temp_toml("unreachable", "[target]\nspeed_ft_s = 26000.0\n");
     let mut child = Command::new(env!("CARGO_BIN_EXE_ghv"))
         .args(["solve", p.to_str().unwrap()])
         .stdout(std::process::Stdio::piped())
@@ -1012,7 +1059,7 @@ fn cli_unreachable_altitude_exits_1() {
             let _ = child.kill();
             let _ = child.wait();
             let _ = std::fs::remove_file(&p);
-            panic!("ghv solve of an unreachable altitude still running after {cap:?}");
+            panic!("ghv solve of an unreachable target still running after {cap:?}");
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     };
@@ -1020,7 +1067,7 @@ fn cli_unreachable_altitude_exits_1() {
     let _ = std::fs::remove_file(&p);
     let stderr = String::from_utf8_lossy(&out.stderr);
     eprintln!(
-        "[cli] unreachable altitude: {:?} after {:.1} s: {stderr}",
+        "[cli] unreachable target: {:?} after {:.1} s: {stderr}",
         status.code(),
         t0.elapsed().as_secs_f64()
     );
