@@ -14,9 +14,9 @@
 //!   being flown (interpolated in time), the failure is counted and the next cycle tries again.
 
 use crate::plan::CAP;
-use ghv_core::bvp::BvpStatus;
+use ghv_core::bvp::{BvpSettings, BvpStatus};
 use ghv_core::dynamics::{Environment, Models};
-use ghv_core::ocp::solve::{default_bvp_settings, AscentWorkspace, Node};
+use ghv_core::ocp::solve::{default_bvp_settings, AscentWorkspace, ContinuationSettings, Node};
 use ghv_core::ocp::{
     optimal_control, split, Ascent, ControlSearch, ControlSolution, OcpSettings, Target, I_TF,
 };
@@ -27,7 +27,10 @@ use serde::Serialize;
 /// Newton iteration cap of a re-plan's main attempt.
 pub const MAX_NEWTON_ITERATIONS: usize = 15;
 
-/// Newton iteration cap of the other attempt (see [`Guidance::cycle`]).
+/// Cap on continuation steps of the last-resort attempt.
+pub const CONTINUATION_STEPS: usize = 12;
+
+/// Newton iteration cap of the other attempts (see [`Guidance::cycle`]).
 pub const RETRY_NEWTON_ITERATIONS: usize = 10;
 
 /// A re-plan: (plan, Newton iterations, attempt, residual), or (status, iterations, residual).
@@ -192,7 +195,7 @@ pub struct CycleRecord {
     /// Newton iterations (over all attempts).
     pub iterations: usize,
     /// Which attempt converged (1: the main one; 2: the retry: global search in the free phase,
-    /// free final time in the held phase); 0 when both failed.
+    /// free final time in the held phase; 3: the continuation); 0 when all failed.
     pub attempt: usize,
     /// `max |E|` of the accepted (or the last failed) solve.
     pub residual: f64,
@@ -477,8 +480,10 @@ impl Guidance {
     /// search, at most [`RETRY_NEWTON_ITERATIONS`]; (2) free final time, at most
     /// [`MAX_NEWTON_ITERATIONS`] (under dispersions the held final time stops being reachable;
     /// the new final time is then held from the next cycle on). A solve that stalls in its line
-    /// search with `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor). At most
-    /// 25 Newton iterations per cycle.
+    /// search with `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor). When both
+    /// fail, (3) a continuation of the initial state from the plan's predicted state to the
+    /// measured one (free final time, at most [`CONTINUATION_STEPS`] steps of at most
+    /// [`RETRY_NEWTON_ITERATIONS`] iterations).
     fn replan(
         &mut self,
         models: &Models<'_>,
@@ -539,6 +544,56 @@ impl Guidance {
                 Err(e) => last = (format!("invalid plan: {e}"), r.residual),
             }
         }
-        Err((last.0, total, last.1))
+        // Last resort: continuation of the initial state from where the plan predicted the
+        // vehicle now (its resampled node 0, solved by the moved plan) to the measured state,
+        // free final time, local search.
+        self.warm_start(t_s, true, to_go_s)
+            .map_err(|e| (e, total, f64::INFINITY))?;
+        let x_pred: [f64; 7] = core::array::from_fn(|i| self.ws.nodes[0][i]);
+        let mut settings = self.settings;
+        settings.free_final_time = true;
+        settings.control_search = ControlSearch::Local;
+        let base = Ascent {
+            models: *models,
+            env: self.env,
+            x0: x_pred,
+            target: self.target,
+            settings,
+            fixed_tf: 0.0,
+        };
+        let xa = *x;
+        let cs = ContinuationSettings {
+            max_steps: CONTINUATION_STEPS,
+            newton: BvpSettings {
+                max_iterations: RETRY_NEWTON_ITERATIONS,
+                ..default_bvp_settings()
+            },
+            ..ContinuationSettings::default()
+        };
+        let c = self.ws.continuation(
+            |s| {
+                let mut a = base;
+                for i in 0..7 {
+                    a.x0[i] = x_pred[i] + s * (xa[i] - x_pred[i]);
+                }
+                Ok(a)
+            },
+            &cs,
+            |_, _, _| {},
+        );
+        match c {
+            Ok(c) if c.converged => {
+                total += c.newton_iterations;
+                match make_plan(models, &self.env, &settings, &self.ws, t_s) {
+                    Ok(plan) => Ok((plan, total, 3, c.last.residual)),
+                    Err(e) => Err((format!("invalid plan: {e}"), total, c.last.residual)),
+                }
+            }
+            Ok(c) => {
+                total += c.newton_iterations;
+                Err((last.0, total, last.1))
+            }
+            Err(_) => Err((last.0, total, last.1)),
+        }
     }
 }
