@@ -93,9 +93,9 @@ impl Replay {
         };
         let x0 = p.initial_state().expect("initial state");
         // The solver's first node is the initial state (left boundary condition).
-        for i in 0..7 {
+        for (i, (n, x)) in sol.nodes[0].iter().zip(x0.iter()).enumerate() {
             assert!(
-                (sol.nodes[0][i] - x0[i]).abs() < 1e-12,
+                (n - x).abs() < 1e-12,
                 "node 0 differs from the initial state in component {i}"
             );
         }
