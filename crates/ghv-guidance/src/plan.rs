@@ -368,9 +368,12 @@ impl Planner {
             scales,
             omega: goal.omega,
         };
+        // The same control definition as the solve (the planar roll regularization included),
+        // so the node controls are the ones the solution was computed with.
         let settings = OcpSettings {
             alpha_min: goal.alpha_min,
             alpha_max: goal.alpha_max,
+            eps_roll: ghv_core::ocp::solve::goal_eps_roll(goal),
             ..OcpSettings::default()
         };
         let nodes: Vec<[f64; ghv_core::ocp::NY]> = self
