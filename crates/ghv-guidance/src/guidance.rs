@@ -18,7 +18,8 @@ use ghv_core::bvp::{BvpSettings, BvpStatus};
 use ghv_core::dynamics::{Environment, Models};
 use ghv_core::ocp::solve::{default_bvp_settings, AscentWorkspace, ContinuationSettings, Node};
 use ghv_core::ocp::{
-    optimal_control, split, Ascent, ControlSearch, ControlSolution, OcpSettings, Target, I_TF,
+    local_control, optimal_control, split, Ascent, ControlSearch, ControlSolution, OcpSettings,
+    Target, I_TF,
 };
 use ghv_core::units::Scales;
 use ghv_core::Error;
@@ -254,7 +255,14 @@ fn make_plan(
     }
     let y0: [f64; ghv_core::ocp::NY] = core::array::from_fn(|i| nodes[0][i]);
     let (x, p) = split(&y0);
-    let c0 = optimal_control(models, env, settings, &x, &p, controls[0].roll)?;
+    // Node 0's optimal control on the plan's branch: the local maximum of H from the first
+    // interval's control (the global maximizer can sit on the other roll branch where the two
+    // are close, e.g. alpha at its lower bound with the lift inverted, a command the plan never
+    // flies).
+    let c0 = match local_control(models, env, settings, &x, &p, &controls[0]) {
+        Ok(c) => c,
+        Err(_) => optimal_control(models, env, settings, &x, &p, controls[0].roll)?,
+    };
     let tf_s = env.scales.time_s(tf);
     let mut times = Vec::with_capacity(m + 2);
     let mut alpha = Vec::with_capacity(m + 2);
