@@ -299,11 +299,12 @@ fn run_parallel(list: &[CoreScenario], threads: usize) -> Vec<Result<CoreSolutio
     slots
         .into_iter()
         .map(|m| {
-            m.into_inner().ok().flatten().unwrap_or_else(|| {
-                Err(PlanError::Model(ghv_core::Error::Invalid {
+            m.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or(Err(PlanError::Model(ghv_core::Error::Invalid {
                     what: "solver thread panicked",
-                }))
-            })
+                })))
         })
         .collect()
 }

@@ -47,7 +47,7 @@ def test_nominal_matches_the_cli(nominal, repo):
     if cargo is None:
         pytest.skip("cargo not found: cannot run the ghv CLI")
     out = subprocess.run(
-        [cargo, "run", "--release", "--quiet", "--", "solve", "--json"],
+        [cargo, "run", "--locked", "--release", "--quiet", "--", "solve", "--json"],
         cwd=repo,
         capture_output=True,
         text=True,
