@@ -14,40 +14,20 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion};
 use ghv_core::atmosphere::Us76;
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Models};
-use ghv_core::frames;
 use ghv_core::ocp::solve::{
     cold_start, default_bvp_settings, warm_bvp_settings, AscentWorkspace, ContinuationSettings,
     Params,
 };
-use ghv_core::ocp::{ControlSearch, OcpSettings, Target};
-use ghv_core::units::{Scales, R0_FT};
+use ghv_core::ocp::{ControlSearch, OcpSettings};
+use ghv_core::units::Scales;
 use ghv_core::vehicle::{GhameAero, GhameEngine};
 use ghv_core::wind::NoWind;
 
 const M: usize = 100;
 
-fn nominal(scales: &Scales) -> Params {
-    let d = std::f64::consts::PI / 180.0;
-    let lat = 28.5 * d;
-    Params {
-        altitude: 85_000.0 / R0_FT,
-        speed: scales.speed(5_500.0),
-        flight_path: 0.0,
-        heading: frames::launch_azimuth(51.6 * d, lat, true).expect("azimuth"),
-        latitude: lat,
-        longitude: -80.6 * d,
-        mass: 1.0,
-        target: Target {
-            radius: 1.0 + 130_000.0 / R0_FT,
-            speed: scales.speed(14_000.0),
-            inclination: 51.6 * d,
-            flight_path: 0.0,
-        },
-        omega: scales.omega_e(),
-        eps_alpha: 0.0,
-        alpha_min: -3.0 * d,
-        alpha_max: 21.0 * d,
-    }
+/// The nominal case: the stored seed's parameters.
+fn nominal(_scales: &Scales) -> Params {
+    ghv_core::ocp::seed::seed_params()
 }
 
 fn bench(c: &mut Criterion) {
