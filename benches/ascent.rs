@@ -1,7 +1,9 @@
 //! The ascent optimizer at M = 100 on the nominal case (85,000 ft, 5,500 ft/s, 280,000 lb to
 //! 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg; rotating Earth, no wind):
 //!
-//! - `ascent/cold_solve`: from nothing but the scenario (the cold-start chain of continuations);
+//! - `ascent/cold_solve`: from nothing but the scenario (the whole cold-start chain);
+//! - `ascent/cold_solve_stored_seed_75kft`: what `ghv solve` does for a scenario it has never
+//!   seen: continuation from the stored nominal solution, here to a 75,000 ft start;
 //! - `ascent/warm_resolve`: the guidance re-plan: from the state 1 s along the solution (flown
 //!   with the plan's first command), the plan resampled onto the remaining time and re-solved,
 //!   local control search, free final time inside Newton, chord iterations after the first
@@ -15,8 +17,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use ghv_core::atmosphere::Us76;
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Models};
 use ghv_core::ocp::solve::{
-    cold_start, default_bvp_settings, warm_bvp_settings, AscentWorkspace, ContinuationSettings,
-    Params,
+    cold_start, default_bvp_settings, solve_cold, warm_bvp_settings, AscentWorkspace,
+    ContinuationSettings, Params,
 };
 use ghv_core::ocp::{ControlSearch, OcpSettings};
 use ghv_core::units::Scales;
@@ -66,6 +68,38 @@ fn bench(c: &mut Criterion) {
             black_box(ws.nodes[M][6])
         })
     });
+    let mut to75 = goal;
+    to75.altitude = 75_000.0 / ghv_core::units::R0_FT;
+    g.bench_function("cold_solve_stored_seed_75kft", |b| {
+        b.iter(|| {
+            let (r, _) = solve_cold(
+                &mut ws,
+                models,
+                scales,
+                &OcpSettings::default(),
+                &to75,
+                M,
+                &cs,
+                |_, _, _| {},
+            )
+            .expect("cold solve");
+            assert!(r.converged);
+            black_box(ws.nodes[M][6])
+        })
+    });
+    // Back to the nominal solution for the warm benches.
+    let r = cold_start(
+        &mut ws,
+        models,
+        scales,
+        &OcpSettings::default(),
+        &goal,
+        M,
+        &cs,
+        |_, _, _| {},
+    )
+    .expect("cold start");
+    assert!(r.converged);
     // The state 1 s along, flown with the plan's first command.
     let base = OcpSettings {
         control_search: ControlSearch::Local,
