@@ -1197,13 +1197,13 @@ fn gap_warm_chain_to_the_high_targets() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Known gap (issue 4): a, by another route: the 76,000 ft case solved on the rotating Earth
-/// (cold), then continued warm to Earth rotation off (the Sec. 7.1.1 scenario). It converges to
-/// a different extremal (167.97 s, 228,118.3 lb, bank up to 179.5 deg: inverted arcs, which the
-/// 3-D point mass allows) instead of the planar one the references describe. Not run by CI.
+/// a, by another route: the 76,000 ft case solved on the rotating Earth (cold), then continued
+/// warm to Earth rotation off (the Sec. 7.1.1 scenario), checked against the same references.
+/// (Without the planar goal's roll regularization along the warm path it ended on an
+/// inverted-flight extremal, 167.97 s / 228,118.3 lb.)
 #[test]
-#[ignore = "known gap, not run by CI: the warm path lands on an inverted-flight extremal"]
-fn gap_planar_by_warm_continuation_from_rotating() {
+#[ignore = "cold solve + warm continuation (~15 s in release)"]
+fn a_planar_validation_by_warm_continuation_from_rotating() {
     let planar = Scenario::from_toml(PLANAR_TOML).unwrap();
     let mut rotating = planar.clone();
     rotating.earth.rotating = true;

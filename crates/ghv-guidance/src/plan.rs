@@ -7,7 +7,7 @@ use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment, Models};
 use ghv_core::frames;
 use ghv_core::ocp::solve::{
-    cold_start, solve_cold, AscentWorkspace, ColdPath, ContinuationSettings, Params,
+    cold_start, goal_eps_roll, solve_cold, AscentWorkspace, ColdPath, ContinuationSettings, Params,
 };
 use ghv_core::ocp::{optimal_control, split, OcpSettings, Target, I_TF};
 use ghv_core::units::{Scales, DEG, R0_FT};
@@ -274,8 +274,15 @@ impl Planner {
                 self.load_nodes(&w.nodes, m)?;
                 let cs = self.continuation;
                 let models = self.models.models();
+                // The same control definition as a cold solve: the planar roll regularization
+                // of the goal (and of the previous solution) blended along the path.
+                let (r0, r1) = (goal_eps_roll(&wp), goal_eps_roll(&goal));
                 let c = self.ws.continuation(
-                    |s| Params::blend(&wp, &goal, s).ascent(models, scales, &base),
+                    |s| {
+                        let mut b = base;
+                        b.eps_roll = r0 + s * (r1 - r0);
+                        Params::blend(&wp, &goal, s).ascent(models, scales, &b)
+                    },
                     &cs,
                     |_, _, _| {},
                 )?;
