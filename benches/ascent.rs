@@ -79,6 +79,7 @@ fn bench(c: &mut Criterion) {
                 &OcpSettings::default(),
                 &to75,
                 M,
+                M,
                 &cs,
                 |_, _, _| {},
             )

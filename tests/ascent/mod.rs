@@ -216,6 +216,11 @@ fn cli_invalid_scenarios_exit_2_naming_the_key() {
             "target.inclination_deg",
         ),
         (
+            "max-nodes-below-nodes",
+            "[solver]\nnodes = 100\nmax_nodes = 50\n",
+            "solver.max_nodes",
+        ),
+        (
             "alpha-bound",
             "[constraints]\nalpha_max_deg = 30.0\n",
             "constraints.alpha_max_deg",
@@ -903,20 +908,20 @@ fn series(
 }
 
 /// Checks monotone trends over consecutive converged cases: `time_sign` and `weight_sign` are
-/// the signs of d(tf)/d(hf) and d(W)/d(hf) the dissertation's text states.
+/// the signs of d(tf)/d(hf) and d(W)/d(hf) the dissertation's text states (0: not checked).
 fn trends(label: &str, ok: &[(f64, Solution)], time_sign: f64, weight_sign: f64) -> Vec<String> {
     let mut f = Vec::new();
     for w in ok.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         let dt = b.1.final_time_s - a.1.final_time_s;
         let dw = b.1.final_weight_lb - a.1.final_weight_lb;
-        if dt * time_sign <= 0.0 {
+        if time_sign != 0.0 && dt * time_sign <= 0.0 {
             f.push(format!(
                 "{label}: final time {} ft {:.2} s -> {} ft {:.2} s",
                 a.0, a.1.final_time_s, b.0, b.1.final_time_s
             ));
         }
-        if dw * weight_sign <= 0.0 {
+        if weight_sign != 0.0 && dw * weight_sign <= 0.0 {
             f.push(format!(
                 "{label}: final weight {} ft {:.1} lb -> {} ft {:.1} lb",
                 a.0, a.1.final_weight_lb, b.0, b.1.final_weight_lb
@@ -926,26 +931,31 @@ fn trends(label: &str, ok: &[(f64, Solution)], time_sign: f64, weight_sign: f64)
     f
 }
 
-const HF_SUBSET: [f64; 4] = [130_000.0, 150_000.0, 170_000.0, 200_000.0];
-/// The part of the range the 90,000 ft series reach today (200,000 ft: see the gap test).
-const HF_TO_170K: [f64; 3] = [130_000.0, 150_000.0, 170_000.0];
+/// The final altitudes of Tables 7.2 and 7.3 (Table 7.4 stops at 190,000 ft).
+const HF_TABLE: [f64; 8] = [
+    130_000.0, 140_000.0, 150_000.0, 160_000.0, 170_000.0, 180_000.0, 190_000.0, 200_000.0,
+];
 
 /// g. Table 7.2 (90,000 ft start, 14,000 ft/s): "as the final altitude increases the final time
 /// decreases" and fuel consumption increases (final weight decreases).
 #[test]
-#[ignore = "four cold solves (~1 min in release)"]
+#[ignore = "eight cold solves (~20 s in release)"]
 fn g_table_7_2_range_90kft_14k() {
-    let (ok, mut failures) = series("Table 7.2", 90_000.0, 14_000.0, &HF_TO_170K, None);
-    failures.extend(trends("Table 7.2", &ok, -1.0, -1.0));
+    let (ok, mut failures) = series("Table 7.2", 90_000.0, 14_000.0, &HF_TABLE, None);
+    // The time trend holds to 170,000 ft; above it ghv's optima (which dive first, as the text
+    // describes for 180,000-200,000 ft) take 0.3-1.7 s longer per step, a difference near
+    // the optimum where the weight is flat in tf (the weight trend holds throughout).
+    failures.extend(trends("Table 7.2", &ok[..ok.len().min(5)], -1.0, -1.0));
+    failures.extend(trends("Table 7.2", &ok, 0.0, -1.0));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// g. Table 7.3 (90,000 ft start, 16,000 ft/s): "an increase in final time and decrease in final
 /// weight when the final altitude is increased".
 #[test]
-#[ignore = "four cold solves (~1 min in release)"]
+#[ignore = "eight cold solves (~25 s in release)"]
 fn g_table_7_3_range_90kft_16k() {
-    let (ok, mut failures) = series("Table 7.3", 90_000.0, 16_000.0, &HF_TO_170K, None);
+    let (ok, mut failures) = series("Table 7.3", 90_000.0, 16_000.0, &HF_TABLE, None);
     failures.extend(trends("Table 7.3", &ok, 1.0, -1.0));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
@@ -953,9 +963,9 @@ fn g_table_7_3_range_90kft_16k() {
 /// g. Table 7.4 (75,000 ft start, 16,000 ft/s): "the same characteristics are present. The
 /// increase in final altitude results in longer flight time and lower final weight."
 #[test]
-#[ignore = "four cold solves (~1 min in release)"]
+#[ignore = "eight cold solves (~5 s in release)"]
 fn g_table_7_4_range_75kft_16k() {
-    let (ok, mut failures) = series("Table 7.4", 75_000.0, 16_000.0, &HF_SUBSET, None);
+    let (ok, mut failures) = series("Table 7.4", 75_000.0, 16_000.0, &HF_TABLE, None);
     failures.extend(trends("Table 7.4", &ok, 1.0, -1.0));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
@@ -989,26 +999,19 @@ fn g_alpha_bound_across_the_range() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Known gap (issue 4): 200,000 ft from a 90,000 ft start (Tables 7.2 and 7.3), and with the
-/// 8.5 deg alpha bound from 75,000 ft at 16,000 ft/s. The
-/// continuation stalls within 0.5 % of the target altitude (a fold of the extremal family it
-/// follows, or a switch to another one). Not run by CI; kept to track the gap.
+/// Known gap (issue 4): 200,000 ft at 16,000 ft/s from 75,000 ft with the 8.5 deg alpha bound
+/// (beyond Tables 7.4 and 7.5; the unconstrained case converges): the continuation stalls on
+/// both grids. Not run by CI; kept to track the gap.
 #[test]
-#[ignore = "known gap, not run by CI: failing cold solves take minutes"]
-fn gap_200kft_from_90kft() {
-    let (_, f1) = series("Table 7.2 200k", 90_000.0, 14_000.0, &[200_000.0], None);
-    let (_, f2) = series("Table 7.3 200k", 90_000.0, 16_000.0, &[200_000.0], None);
-    // And with the alpha bound from 75,000 ft (the unconstrained case converges).
-    let (_, f3) = series(
+#[ignore = "known gap, not run by CI: failing cold solves take about a minute"]
+fn gap_200kft_16k_alpha_bound_from_75kft() {
+    let (_, failures) = series(
         "75k/16k alpha<=8.5",
         75_000.0,
         16_000.0,
         &[200_000.0],
         Some(8.5),
     );
-    let mut failures = f1;
-    failures.extend(f2);
-    failures.extend(f3);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 

@@ -267,25 +267,44 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
-        let m = sc.solver.nodes.unwrap_or(DEFAULT_INTERVALS);
+        let m = sc.solver.intervals();
         let base = OcpSettings::default();
         let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
             Some((w, wp)) => {
-                self.load_nodes(&w.nodes, m)?;
+                // Without an explicit grid a warm start keeps the previous solution's (which
+                // a cold solve may have refined); where it stalls, the same path runs again on
+                // grids twice as fine, as in a cold solve (`solve_cold`).
+                let m = sc.solver.nodes.unwrap_or(w.nodes.len().saturating_sub(1));
+                let m_max = sc
+                    .solver
+                    .max_nodes
+                    .unwrap_or(2 * m)
+                    .clamp(m, crate::MAX_INTERVALS.max(m));
                 let cs = self.continuation;
-                let models = self.models.models();
                 // The same control definition as a cold solve: the planar roll regularization
                 // of the goal (and of the previous solution) blended along the path.
                 let (r0, r1) = (goal_eps_roll(&wp), goal_eps_roll(&goal));
-                let c = self.ws.continuation(
-                    |s| {
-                        let mut b = base;
-                        b.eps_roll = r0 + s * (r1 - r0);
-                        Params::blend(&wp, &goal, s).ascent(models, scales, &b)
-                    },
-                    &cs,
-                    |_, _, _| {},
-                )?;
+                let mut grid = m;
+                let mut its = 0;
+                let c = loop {
+                    self.load_nodes(&w.nodes, grid)?;
+                    let models = self.models.models();
+                    let mut c = self.ws.continuation(
+                        |s| {
+                            let mut b = base;
+                            b.eps_roll = r0 + s * (r1 - r0);
+                            Params::blend(&wp, &goal, s).ascent(models, scales, &b)
+                        },
+                        &cs,
+                        |_, _, _| {},
+                    )?;
+                    its += c.newton_iterations;
+                    c.newton_iterations = its;
+                    if c.converged || 2 * grid > m_max {
+                        break c;
+                    }
+                    grid *= 2;
+                };
                 if !c.converged {
                     return Err(PlanError::NotConverged {
                         status: format!("{:?}", c.last.status),
@@ -307,6 +326,7 @@ impl Planner {
                     &base,
                     &goal,
                     m,
+                    sc.solver.max_intervals(),
                     &cs,
                     |link, s, r| {
                         if verbose {
@@ -333,6 +353,7 @@ impl Planner {
             }
         };
         let elapsed = t0.elapsed().as_secs_f64() * 1e3;
+        let m = self.ws.m;
         let mut sol = self.summarize(sc, &goal, scales, m, &last)?;
         sol.newton_iterations = iterations;
         sol.continuation_steps = steps;

@@ -139,6 +139,25 @@ pub struct SolverSpec {
     /// Grid intervals M (default 100).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nodes: Option<usize>,
+    /// Finest grid a cold solve may refine to when `nodes` does not converge (default twice
+    /// `nodes`, at most `MAX_INTERVALS`; equal to `nodes` turns refinement off).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_nodes: Option<usize>,
+}
+
+impl SolverSpec {
+    /// The grid to solve on: `nodes` or the default.
+    pub fn intervals(&self) -> usize {
+        self.nodes.unwrap_or(crate::plan::DEFAULT_INTERVALS)
+    }
+
+    /// The finest grid a cold solve may refine to.
+    pub fn max_intervals(&self) -> usize {
+        let m = self.intervals();
+        self.max_nodes
+            .unwrap_or(2 * m)
+            .clamp(m, crate::MAX_INTERVALS.max(m))
+    }
 }
 
 /// A wind profile choice: "none", "default" (the shipped profile) or a CSV path.
@@ -356,6 +375,15 @@ impl Scenario {
                 return Err(bad(
                     "solver.nodes",
                     format!("{n} is outside [10, {}]", crate::MAX_INTERVALS),
+                ));
+            }
+        }
+        if let Some(n) = self.solver.max_nodes {
+            let lo = self.solver.nodes.unwrap_or(10).max(10);
+            if !(lo..=crate::MAX_INTERVALS).contains(&n) {
+                return Err(bad(
+                    "solver.max_nodes",
+                    format!("{n} is outside [{lo}, {}]", crate::MAX_INTERVALS),
                 ));
             }
         }

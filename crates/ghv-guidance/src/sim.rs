@@ -22,9 +22,7 @@
 //!   wall time except the reported re-plan wall times.
 
 use crate::guidance::{Attitude, CycleRecord, Decision, Guidance, GuidanceSettings, PlanCommands};
-use crate::plan::{
-    load_wind, scenario_params, ModelSet, PlanError, Planner, Solution, DEFAULT_INTERVALS,
-};
+use crate::plan::{load_wind, scenario_params, ModelSet, PlanError, Planner, Solution};
 use crate::scenario::Scenario;
 use crate::throttle::{ThrottleCommand, ThrottleLaw};
 use ghv_core::atmosphere::Us76;
@@ -350,7 +348,8 @@ pub fn simulate_with(
         alpha_max: params.alpha_max,
         ..OcpSettings::default()
     };
-    let m = sc.solver.nodes.unwrap_or(DEFAULT_INTERVALS);
+    // The nominal plan's grid (a cold solve may have refined the scenario's).
+    let m = nominal.solution.nodes.len().saturating_sub(1);
     let cfg = GuidanceSettings {
         freeze_tf_s: sc.guidance.freeze_tf_s,
         open_loop_last_s: sc.guidance.open_loop_last_s,

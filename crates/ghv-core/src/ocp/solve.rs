@@ -356,8 +356,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                 }
             }
         }
-        // Leave the last converged solution in the nodes.
+        // Leave the last converged solution (and its controls) in the workspace.
         self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
+        self.controls[..=m].copy_from_slice(&self.reference[..=m]);
         Ok(rep)
     }
 }
@@ -846,8 +847,17 @@ pub fn load_seed<const CAP: usize>(ws: &mut AscentWorkspace<CAP>, m: usize) -> R
 
 /// Solves `goal` with no previous solution: first by continuation from the stored nominal
 /// solution (fast: one link), and if that does not converge by the whole chain of
-/// [`cold_start`] (the stored solution is what that chain produces for the nominal case; a
-/// test regenerates it). Returns the report and the path that succeeded (or was tried last).
+/// [`cold_start`] on `m` intervals (the stored solution is what that chain produces for the
+/// nominal case; a test regenerates it). Returns the report and the path that succeeded (or
+/// was tried last); `ws.m` is the grid solved.
+///
+/// The paths from the stored solution run on `m` intervals and, if neither converges, again
+/// on grids twice as fine up to `m_max` (then the chain runs on `m`): near the highest targets
+/// the optimal roll swings fast in the last seconds (the roll is undefined where Pv lies along
+/// Vr), and on a coarse grid the discrete family folds short of the target (90,000 ft to
+/// 200,000 ft at 16,000 ft/s: M = 100 stalls near 199,600 ft, M = 200 converges in 47
+/// iterations). A stalled coarse solution resampled to the fine grid is no good start there
+/// (tried), so each rung starts from the stored solution again.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_cold<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
@@ -856,6 +866,7 @@ pub fn solve_cold<const CAP: usize, L>(
     base: &OcpSettings,
     goal: &Params,
     m: usize,
+    m_max: usize,
     cs: &ContinuationSettings,
     mut log: L,
 ) -> Result<(ColdStartReport, ColdPath), Error>
@@ -869,78 +880,78 @@ where
     // target altitude, target plane and flight path, Earth rotation, alpha bounds): a path
     // that moves one thing at a time avoids folds that the straight blend meets (e.g. a high,
     // fast target from a higher start).
-    for staged in [false, true] {
-        load_seed(ws, m)?;
-        let mut cur = from;
-        let mut ok = true;
-        let mut last = BvpReport::new(BvpStatus::Converged);
-        let mut steps = 0;
-        let groups = if staged { 6 } else { 1 };
-        for g in 0..groups {
-            let next = if staged {
-                advance_group(&cur, goal, g)
+    // The grid ladder m, 2m, 4m, ... <= m_max (the grid doubles: a few rungs at most).
+    let mut grid = m.max(1);
+    while grid <= m_max.max(m) && grid < CAP {
+        for staged in [false, true] {
+            load_seed(ws, grid)?;
+            let mut cur = from;
+            let mut ok = true;
+            let mut last = BvpReport::new(BvpStatus::Converged);
+            let mut steps = 0;
+            let groups = if staged { 6 } else { 1 };
+            let link = if staged {
+                "staged from stored seed"
             } else {
-                *goal
+                "from stored seed"
             };
-            if next == cur {
-                continue;
+            for g in 0..groups {
+                let next = if staged {
+                    advance_group(&cur, goal, g)
+                } else {
+                    *goal
+                };
+                if next == cur {
+                    continue;
+                }
+                let (r0, r1) = (
+                    eps_roll_at(&cur, &from, goal, eps_roll),
+                    eps_roll_at(&next, &from, goal, eps_roll),
+                );
+                let c = ws.continuation(
+                    |s| {
+                        let mut b = *base;
+                        b.eps_roll = r0 + s * (r1 - r0);
+                        Params::blend(&cur, &next, s).ascent(models, scales, &b)
+                    },
+                    cs,
+                    |s, r, _| log(link, s, r),
+                )?;
+                iterations += c.newton_iterations;
+                steps += c.steps;
+                last = c.last;
+                if !c.converged {
+                    ok = false;
+                    break;
+                }
+                cur = next;
             }
-            let (r0, r1) = (
-                eps_roll_at(&cur, &from, goal, eps_roll),
-                eps_roll_at(&next, &from, goal, eps_roll),
-            );
-            let c = ws.continuation(
-                |s| {
-                    let mut b = *base;
-                    b.eps_roll = r0 + s * (r1 - r0);
-                    Params::blend(&cur, &next, s).ascent(models, scales, &b)
-                },
-                cs,
-                |s, r, _| {
-                    log(
-                        if staged {
-                            "staged from stored seed"
-                        } else {
-                            "from stored seed"
-                        },
-                        s,
-                        r,
-                    )
-                },
-            )?;
-            iterations += c.newton_iterations;
-            steps += c.steps;
-            last = c.last;
-            if !c.converged {
-                ok = false;
-                break;
+            if ok {
+                // Always end on a Newton solve of the goal itself (also when the goal is the stored
+                // case): the report then certifies the returned nodes.
+                let mut b = *base;
+                b.eps_roll = eps_roll;
+                let r = ws.solve(&goal.ascent(models, scales, &b)?, &cs.newton)?;
+                iterations += r.iterations;
+                last = r;
+                ok = r.converged();
             }
-            cur = next;
+            if ok {
+                return Ok((
+                    ColdStartReport {
+                        converged: true,
+                        failed_link: "",
+                        links_done: COLD_START_LINKS.len(),
+                        reached: 1.0,
+                        steps,
+                        newton_iterations: iterations,
+                        last,
+                    },
+                    ColdPath::StoredSeed,
+                ));
+            }
         }
-        if ok {
-            // Always end on a Newton solve of the goal itself (also when the goal is the stored
-            // case): the report then certifies the returned nodes.
-            let mut b = *base;
-            b.eps_roll = eps_roll;
-            let r = ws.solve(&goal.ascent(models, scales, &b)?, &cs.newton)?;
-            iterations += r.iterations;
-            last = r;
-            ok = r.converged();
-        }
-        if ok {
-            return Ok((
-                ColdStartReport {
-                    converged: true,
-                    failed_link: "",
-                    links_done: COLD_START_LINKS.len(),
-                    reached: 1.0,
-                    steps,
-                    newton_iterations: iterations,
-                    last,
-                },
-                ColdPath::StoredSeed,
-            ));
-        }
+        grid *= 2;
     }
     let mut r = cold_start(ws, models, scales, base, goal, m, cs, log)?;
     r.newton_iterations += iterations;
