@@ -37,6 +37,7 @@ fn bench(c: &mut Criterion) {
         freeze_tf_s: 50.0,
         open_loop_last_s: 20.0,
         m: 100,
+        max_iterations: ghv_guidance::guidance::CYCLE_ITERATIONS,
     };
     let mut g = Guidance::new(
         &models,

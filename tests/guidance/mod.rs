@@ -8,7 +8,7 @@
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_guidance::guidance::PlanCommands;
 use ghv_guidance::plan::{scenario_params, ModelSet};
-use ghv_guidance::sim::{simulate_with, Nominal, SimOptions, SimResult, TailMode};
+use ghv_guidance::sim::{simulate, simulate_with, Nominal, SimOptions, SimResult, TailMode};
 use ghv_guidance::throttle::{ThrottleLaw, FULL_THROTTLE};
 use ghv_guidance::Scenario;
 use std::process::Command;
@@ -324,6 +324,11 @@ fn b_dispersions_closed_loop_meets_open_loop_misses() {
         if !cl.targets_met {
             missed_closed.push(label);
         }
+        let budget = sc.guidance.max_cycle_iterations;
+        assert!(
+            cl.cycles.iter().all(|c| c.iterations <= budget),
+            "{label}: a cycle spent more than its {budget}-iteration budget"
+        );
         if ol.targets_met {
             met_open.push(label);
         }
@@ -336,6 +341,29 @@ fn b_dispersions_closed_loop_meets_open_loop_misses() {
         met_open.is_empty(),
         "open loop met the targets anyway: {met_open:?}"
     );
+}
+
+/// The cycle budget hit on purpose: with 2 Newton iterations per cycle under density x0.9 most
+/// re-plans fail; every cycle stays within the budget, each failure keeps the last good plan
+/// (finite commands), and the run completes.
+#[test]
+#[ignore = "cold plan + one simulation (~15 s in release)"]
+fn cycle_budget_hit_on_purpose() {
+    let mut sc = windy("budget of 2 iterations");
+    sc.truth.density_factor = 0.9;
+    sc.guidance.max_cycle_iterations = 2;
+    let r = simulate(&sc, &closed()).expect("the run completes");
+    eprintln!("{}", line("budget 2", &r));
+    assert!(r.cycles.iter().all(|c| c.iterations <= 2));
+    assert!(r.replan_failures > 0, "no cycle ran out of budget");
+    assert!(r.cycles.iter().any(|c| c.status.contains("budget")));
+    for k in ["alpha_deg", "throttle", "altitude_ft"] {
+        let v = &r.histories[k];
+        assert!(
+            v.iter().all(|x| x.is_finite()),
+            "{k} has a non-finite value"
+        );
+    }
 }
 
 /// (c) Table 7.7 on the 16,000 ft/s case: alpha <= 8.25 and 8.75 deg, q-bar <= 1000 psf, and

@@ -219,7 +219,13 @@ pub struct GuidanceSettings {
     pub open_loop_last_s: f64,
     /// Grid intervals of the re-plans.
     pub m: usize,
+    /// Newton iterations one cycle may spend over all its attempts (the deterministic stand-in
+    /// for the cycle's time budget: about 7 ms per iteration at M = 100 on this machine).
+    pub max_iterations: usize,
 }
+
+/// Default of [`GuidanceSettings::max_iterations`].
+pub const CYCLE_ITERATIONS: usize = 60;
 
 /// The re-planning guidance: owns the workspace and the last good plan.
 pub struct Guidance {
@@ -491,7 +497,8 @@ impl Guidance {
     /// search with `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor). When both
     /// fail, (3) a continuation of the initial state from the plan's predicted state to the
     /// measured one (free final time, at most [`CONTINUATION_STEPS`] steps of at most
-    /// [`RETRY_NEWTON_ITERATIONS`] iterations).
+    /// [`RETRY_NEWTON_ITERATIONS`] iterations). All attempts together spend at most
+    /// [`GuidanceSettings::max_iterations`] Newton iterations: the cycle's budget.
     fn replan(
         &mut self,
         models: &Models<'_>,
@@ -513,9 +520,13 @@ impl Guidance {
                 (ControlSearch::Local, true, MAX_NEWTON_ITERATIONS),
             ]
         };
+        let budget = self.cfg.max_iterations;
         let mut newton = default_bvp_settings();
         for (i, &(search, free_i, cap)) in attempts.iter().enumerate() {
-            newton.max_iterations = cap;
+            newton.max_iterations = cap.min(budget.saturating_sub(total));
+            if newton.max_iterations == 0 {
+                return Err(("cycle iteration budget spent".into(), total, last.1));
+            }
             self.warm_start(t_s, free_i, to_go_s)
                 .map_err(|e| (e, total, f64::INFINITY))?;
             let mut settings = self.settings;
@@ -570,8 +581,16 @@ impl Guidance {
             fixed_tf: 0.0,
         };
         let xa = *x;
+        if total >= budget {
+            return Err((
+                format!("{} (cycle iteration budget spent)", last.0),
+                total,
+                last.1,
+            ));
+        }
         let cs = ContinuationSettings {
             max_steps: CONTINUATION_STEPS,
+            max_newton_iterations: budget - total,
             newton: BvpSettings {
                 max_iterations: RETRY_NEWTON_ITERATIONS,
                 ..default_bvp_settings()

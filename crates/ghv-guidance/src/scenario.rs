@@ -182,6 +182,8 @@ pub struct GuidanceSpec {
     pub qbar_lookahead_s: f64,
     /// Minimum thrust fraction eta_min of the throttle law.
     pub throttle_min: f64,
+    /// Newton iterations one guidance cycle may spend over all its re-plan attempts.
+    pub max_cycle_iterations: usize,
 }
 
 impl Default for GuidanceSpec {
@@ -194,6 +196,7 @@ impl Default for GuidanceSpec {
             qbar_max_psf: None,
             qbar_lookahead_s: 5.0,
             throttle_min: 0.1,
+            max_cycle_iterations: crate::guidance::CYCLE_ITERATIONS,
         }
     }
 }
@@ -401,6 +404,12 @@ impl Scenario {
         }
         check("guidance.qbar_lookahead_s", g.qbar_lookahead_s, 0.01, 100.0)?;
         check("guidance.throttle_min", g.throttle_min, 0.0, 1.0)?;
+        if !(1..=10_000).contains(&g.max_cycle_iterations) {
+            return Err(bad(
+                "guidance.max_cycle_iterations",
+                format!("{} is outside [1, 10000]", g.max_cycle_iterations),
+            ));
+        }
         let tr = &self.truth;
         check("truth.density_factor", tr.density_factor, 0.1, 10.0)?;
         check("truth.thrust_factor", tr.thrust_factor, 0.1, 10.0)?;

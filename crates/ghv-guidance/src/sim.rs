@@ -354,6 +354,7 @@ pub fn simulate_with(
         freeze_tf_s: sc.guidance.freeze_tf_s,
         open_loop_last_s: sc.guidance.open_loop_last_s,
         m,
+        max_iterations: sc.guidance.max_cycle_iterations,
     };
     let mut guidance = Guidance::new(
         &plan_models,

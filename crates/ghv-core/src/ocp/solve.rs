@@ -197,6 +197,9 @@ pub struct ContinuationSettings {
     /// current maximum of H through a point where another maximum overtakes it) and, at the end,
     /// try the global search from there.
     pub local_fallback: bool,
+    /// Cap on Newton iterations over the whole continuation (a work budget, e.g. one guidance
+    /// cycle's): the step that would exceed it gets only what is left, then the run stops.
+    pub max_newton_iterations: usize,
     /// Newton settings of each step.
     pub newton: BvpSettings<NY>,
 }
@@ -211,6 +214,7 @@ impl Default for ContinuationSettings {
             easy_iterations: 8,
             leap_after: 3,
             local_fallback: true,
+            max_newton_iterations: usize::MAX,
             newton: BvpSettings {
                 max_iterations: 15,
                 ..default_bvp_settings()
@@ -294,7 +298,15 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let mut fails_in_row = 0;
         let mut leaped = false;
         self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
+        let mut newton = cs.newton;
         for _ in 0..cs.max_steps {
+            let left = cs
+                .max_newton_iterations
+                .saturating_sub(rep.newton_iterations);
+            if left == 0 {
+                break;
+            }
+            newton.max_iterations = cs.newton.max_iterations.min(left);
             let s_next = (s + ds).min(1.0);
             // Predictor: secant through the last two solutions, else the current one.
             if s_prev.is_finite() {
@@ -309,7 +321,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             if local {
                 a.settings.control_search = ControlSearch::Local;
             }
-            let r = self.solve(&a, &cs.newton)?;
+            let r = self.solve(&a, &newton)?;
             rep.newton_iterations += r.iterations;
             rep.last = r;
             log(s_next, &r, &self.nodes[..=m]);

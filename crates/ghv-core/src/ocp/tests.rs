@@ -336,3 +336,40 @@ fn stored_seed_is_what_the_chain_produces() {
         "stored seed differs from the chain by {worst:e}: run ghv regenerate-seed"
     );
 }
+
+/// The continuation's work budget is a hard cap: with `max_newton_iterations = 3` a path that
+/// needs more stops within 3 iterations (not converged, the last converged solution kept);
+/// without the cap the same path converges.
+#[test]
+fn continuation_iteration_budget_is_hit_on_purpose() {
+    use super::seed::seed_params;
+    use super::solve::{load_seed, AscentWorkspace, ContinuationSettings, Params};
+    let fx = Fixture::new();
+    let calm = WindTable::default();
+    let models = Models {
+        wind: &calm,
+        ..fx.models()
+    };
+    let scales = Scales::new(280_000.0);
+    let from = seed_params();
+    let mut goal = from;
+    goal.altitude = 80_000.0 / crate::units::R0_FT;
+    let path =
+        |s: f64| Params::blend(&from, &goal, s).ascent(models, scales, &OcpSettings::default());
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    load_seed(&mut ws, 50).unwrap();
+    let capped = ContinuationSettings {
+        max_newton_iterations: 3,
+        ..Default::default()
+    };
+    let c = ws.continuation(path, &capped, |_, _, _| {}).unwrap();
+    assert!(!c.converged && c.newton_iterations <= 3, "{c:?}");
+    assert!(ws.nodes[..=50]
+        .iter()
+        .all(|n| n.iter().all(|v| v.is_finite())));
+    load_seed(&mut ws, 50).unwrap();
+    let c = ws
+        .continuation(path, &ContinuationSettings::default(), |_, _, _| {})
+        .unwrap();
+    assert!(c.converged && c.newton_iterations > 3, "{c:?}");
+}
