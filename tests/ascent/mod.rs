@@ -381,42 +381,61 @@ fn a_planar_validation_sec_7_1_1() {
     );
 }
 
-/// Known gap (issue 4): the a-posteriori check of d on the planar case. Its early alpha
-/// transient (16.9 deg falling to about 5 deg in the first 11 s) is coarse on M = 100, and the
-/// RK4 re-flight of the node controls misses by about 720 ft and 11 ft/s (the nominal 3-D case,
-/// test d, re-flies within 15 ft). Not run by CI; kept to track the gap.
+/// d on the planar case of Sec. 7.1.1: its early alpha transient (16.9 deg falling to about 5 deg
+/// in the first 11 s) is coarse on M = 100, where the RK4 re-flight of the node controls misses
+/// by about 720 ft. The miss is the midpoint rule's discretization error: it falls by 4x per
+/// grid doubling (second order), and on M = 400 the re-flight meets the tolerances of d.
 #[test]
-#[ignore = "known gap, not run by CI: cold solve + RK4 re-integration"]
-fn gap_planar_rk4_reflight() {
-    let sc = Scenario::from_toml(PLANAR_TOML).unwrap();
-    let s = solve_logged(&sc, None).expect("planar validation: cold solve");
-    // The a-posteriori check of d on this case too (the node controls re-flown by RK4).
-    let rp = Replay::new(&s, 0.01);
-    // Diagnostic: the same alpha history with the lift kept up (roll 0 at every node).
-    match rp.fly(rp.tf_s, &|tau| (rp.control(tau, Interp::Linear).0, 0.0)) {
-        Ok(t0) => {
-            let e0 = terminal_errors(&sc, &t0);
-            eprintln!(
-                "[a] RK4 with roll 0 everywhere: altitude {:+.2} ft, speed {:+.3} ft/s, flight \
-                 path {:+.5} deg, inclination {:+.6} deg, weight {:.1} lb",
-                e0[0], e0[1], e0[2], e0[3], t0.weight_lb
-            );
-        }
-        Err(e) => eprintln!("[a] RK4 with roll 0 everywhere: {e}"),
+#[ignore = "three cold solves + RK4 re-integrations (~10 s in release)"]
+fn d_planar_rk4_reflight_converges_at_second_order() {
+    let mut misses = Vec::new();
+    let mut last = [0.0; 4];
+    for m in [100, 200, 400] {
+        let mut sc = Scenario::from_toml(PLANAR_TOML).unwrap();
+        sc.solver.nodes = Some(m);
+        sc.solver.max_nodes = Some(m);
+        let s = solve_logged(&sc, None).expect("planar validation: cold solve");
+        assert_eq!(s.intervals, m);
+        let rp = Replay::new(&s, 0.01);
+        let t = rp
+            .fly(rp.tf_s, &|tau| rp.control(tau, Interp::Linear))
+            .expect("RK4 re-integration with the reported (alpha, bank) history");
+        let e = terminal_errors(&sc, &t);
+        eprintln!(
+            "[d] planar, M = {m}: RK4 re-flight altitude {:+.2} ft, speed {:+.3} ft/s, flight \
+             path {:+.5} deg, inclination {:+.6} deg, weight {:.1} lb",
+            e[0], e[1], e[2], e[3], t.weight_lb
+        );
+        misses.push(e[0]);
+        last = e;
     }
-    let t = rp
-        .fly(rp.tf_s, &|tau| rp.control(tau, Interp::Linear))
-        .expect("RK4 re-integration with the reported (alpha, bank) history");
-    let e = terminal_errors(&sc, &t);
-    eprintln!(
-        "[a] RK4 re-integration (linear controls): altitude {:+.2} ft, speed {:+.3} ft/s, \
-         flight path {:+.5} deg, inclination {:+.6} deg, weight {:.1} lb",
-        e[0], e[1], e[2], e[3], t.weight_lb
+    for w in misses.windows(2) {
+        let order = (w[0] / w[1]).abs().log2();
+        eprintln!("[d] planar: observed order of the altitude miss {order:.3}");
+        assert!(
+            (1.8..=2.2).contains(&order),
+            "order {order} from {misses:?}"
+        );
+    }
+    assert_within!(
+        last[0],
+        0.0,
+        100.0,
+        "RK4 final altitude error (ft), M = 400"
     );
-    assert_within!(e[0], 0.0, 100.0, "RK4 final altitude error (ft)");
-    assert_within!(e[1], 0.0, 5.0, "RK4 final speed error (ft/s)");
-    assert_within!(e[2], 0.0, 0.05, "RK4 final flight-path error (deg)");
-    assert_within!(e[3], 0.0, 0.01, "RK4 final inclination error (deg)");
+    assert_within!(last[1], 0.0, 5.0, "RK4 final speed error (ft/s), M = 400");
+    assert_within!(
+        last[2],
+        0.0,
+        0.05,
+        "RK4 final flight-path error (deg), M = 400"
+    );
+    assert_within!(
+        last[3],
+        0.0,
+        0.01,
+        "RK4 final inclination error (deg), M = 400"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
