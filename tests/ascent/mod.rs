@@ -1188,11 +1188,12 @@ fn warm_chain_to_the_low_starts_of_table_7_1() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// The high final altitudes by warm continuation in the target (the method notes reach
-/// 200,000 ft at 16,000 ft/s from 90,000 ft this way).
+/// g from a second start: the high final altitudes by warm continuation in the target (the
+/// method notes reach 200,000 ft at 16,000 ft/s from 90,000 ft this way) end on the same optima
+/// as the cold solves of the same scenarios (within 1 lb).
 #[test]
-#[ignore = "known gap, not run by CI: the warm chain stalls short of 200,000 ft"]
-fn gap_warm_chain_to_the_high_targets() {
+#[ignore = "two cold solves, two warm chains and two more cold solves (~40 s in release)"]
+fn g_warm_chain_to_the_high_targets_matches_cold() {
     let mut failures = Vec::new();
     for (h0, vf, from, to) in [
         (90_000.0, 14_000.0, 170_000.0, &[185_000.0, 200_000.0][..]),
@@ -1200,7 +1201,7 @@ fn gap_warm_chain_to_the_high_targets() {
             90_000.0,
             16_000.0,
             150_000.0,
-            &[160_000.0, 170_000.0, 185_000.0, 200_000.0][..],
+            &[160_000.0, 170_000.0, 180_000.0, 190_000.0, 200_000.0][..],
         ),
     ] {
         let steps: Vec<Scenario> = to.iter().map(|&hf| scenario(h0, hf, vf, None)).collect();
@@ -1208,9 +1209,25 @@ fn gap_warm_chain_to_the_high_targets() {
             Ok(sols) => {
                 for s in &sols {
                     eprintln!(
-                        "[warm g] {h0:.0}/{vf:.0}: {:.0} | {:.2} s | {:.1} lb | max |bank| {:.1}",
-                        s.final_altitude_ft, s.final_time_s, s.final_weight_lb, s.max_bank_deg
+                        "[warm g] {h0:.0}/{vf:.0}: {:.0} | {:.2} s | {:.1} lb | max |bank| {:.1} \
+                         | M = {}",
+                        s.final_altitude_ft,
+                        s.final_time_s,
+                        s.final_weight_lb,
+                        s.max_bank_deg,
+                        s.intervals
                     );
+                }
+                let (Some(w), Some(sc)) = (sols.last(), steps.last()) else {
+                    continue;
+                };
+                let c = solve_logged(sc, None).expect("cold solve of the chain's end");
+                if c.intervals != w.intervals || (c.final_weight_lb - w.final_weight_lb).abs() > 1.0
+                {
+                    failures.push(format!(
+                        "{h0}/{vf}: warm {:.1} lb (M = {}) vs cold {:.1} lb (M = {})",
+                        w.final_weight_lb, w.intervals, c.final_weight_lb, c.intervals
+                    ));
                 }
             }
             Err(e) => failures.push(format!("{h0}/{vf}: {e}")),
