@@ -23,6 +23,13 @@ create_exception!(
 );
 create_exception!(
     ghv,
+    SimulationError,
+    PyRuntimeError,
+    "A simulation that could not complete its flight (a truth model left its envelope, ...).\n\n\
+     `time_s` is the simulated time of the failure (s) and `message` what happened."
+);
+create_exception!(
+    ghv,
     ModelError,
     PyValueError,
     "A model input out of the model's envelope, or not finite."
@@ -35,6 +42,13 @@ pub enum Error {
     Scenario(ghv_guidance::ScenarioError),
     /// Failed plan (`ghv.ConvergenceError`, or `ghv.ScenarioError` for a scenario error).
     Plan(ghv_guidance::PlanError),
+    /// A simulated flight that could not complete (`ghv.SimulationError`).
+    Flight {
+        /// Simulated time of the failure (s).
+        time_s: f64,
+        /// What happened.
+        message: String,
+    },
     /// Model input error outside a solve (`ghv.ModelError`).
     Model(ghv_core::Error),
     /// A file could not be read or written (`OSError`).
@@ -54,6 +68,17 @@ impl From<ghv_guidance::PlanError> for Error {
         match e {
             ghv_guidance::PlanError::Scenario(s) => Error::Scenario(s),
             other => Error::Plan(other),
+        }
+    }
+}
+
+impl From<ghv_guidance::sim::SimError> for Error {
+    fn from(e: ghv_guidance::sim::SimError) -> Self {
+        match e {
+            ghv_guidance::sim::SimError::Plan(p) => Error::from(p),
+            ghv_guidance::sim::SimError::Flight { time_s, message } => {
+                Error::Flight { time_s, message }
+            }
         }
     }
 }
@@ -115,6 +140,15 @@ impl From<Error> for PyErr {
                     ]
                 });
                 with_attrs(ConvergenceError::new_err(msg), &attrs)
+            }
+            Error::Flight { time_s, message } => {
+                let err = SimulationError::new_err(format!(
+                    "simulation failed at t = {time_s:.2} s: {message}"
+                ));
+                let attrs = Python::attach(|py| {
+                    [("time_s", obj(py, time_s)), ("message", obj(py, message))]
+                });
+                with_attrs(err, &attrs)
             }
             Error::Model(m) => ModelError::new_err(m.to_string()),
             Error::Io(path, io) => PyOSError::new_err(format!("{path}: {io}")),

@@ -1,13 +1,15 @@
 //! Python bindings of ghv: the extension module `ghv._ghv` of the Python package `ghv`
 //! (crates/ghv-py/python/ghv), built by maturin.
 //!
-//! Mirror classes (`Scenario`, `Solution`) wrap the ghv-guidance types; every error conversion
-//! is in [`errors`]. Solves release the GIL; `solve_many` runs on Rust threads.
+//! Mirror classes (`Scenario`, `Solution`, `SimResult`) wrap the ghv-guidance types; every error
+//! conversion is in [`errors`]. Solves and simulations release the GIL; `solve_many` runs on
+//! Rust threads.
 #![deny(missing_docs)]
 
 pub mod errors;
 pub mod models;
 pub mod scenario;
+pub mod sim;
 pub mod solution;
 
 use pyo3::prelude::*;
@@ -24,10 +26,13 @@ fn _ghv(m: &Bound<'_, PyModule>) -> PyResult<()> {
         py.get_type::<errors::ConvergenceError>(),
     )?;
     m.add("ModelError", py.get_type::<errors::ModelError>())?;
+    m.add("SimulationError", py.get_type::<errors::SimulationError>())?;
     m.add_class::<scenario::Scenario>()?;
     m.add_class::<solution::Solution>()?;
+    m.add_class::<sim::SimResult>()?;
     m.add_function(wrap_pyfunction!(solution::solve, m)?)?;
     m.add_function(wrap_pyfunction!(solution::solve_many, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(models::us76_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(models::ghame_arrays, m)?)?;
     Ok(())

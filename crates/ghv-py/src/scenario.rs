@@ -7,12 +7,25 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 use std::path::PathBuf;
 use toml::{Table, Value};
 
-/// A scenario: initial state, target, Earth model, constraints and solver options.
+/// A scenario: initial state, target, Earth model, constraints and solver options, and for
+/// `ghv.simulate` the guidance, truth-model and tolerance options.
 ///
 /// `Scenario(source=None, **kwargs)`: `source` is a TOML file path (str or os.PathLike) or TOML
 /// text; keyword arguments set keys on top of it, either flat (`initial_altitude_ft=70000`) or
 /// as one dict per table (`initial={"altitude_ft": 70000}`), plus `name`. Every key is optional
 /// with the nominal defaults; unknown keys and bad values raise `ghv.ScenarioError`.
+///
+/// The tables (the TOML schema of `ghv solve` and `ghv simulate`; `Scenario().to_dict()` shows
+/// every default): `initial` (altitude_ft, speed_ft_s, flight_path_deg, heading_deg,
+/// velocity_frame, latitude_deg, longitude_deg, weight_lb), `target` (altitude_ft, speed_ft_s,
+/// inclination_deg, flight_path_deg), `earth` (rotating), `constraints` (alpha_min_deg,
+/// alpha_max_deg), `solver` (nodes, max_nodes); read by `ghv.simulate` only: `guidance`
+/// (rate_hz, freeze_tf_s, open_loop_last_s, wind, qbar_max_psf, qbar_lookahead_s, throttle_min,
+/// max_cycle_iterations), `truth` (density_factor, density_sinusoid, thrust_factor, cl0_factor,
+/// wind, step_s, attitude_lag_s) and `tolerance` (altitude_ft, speed_ft_s, flight_path_deg,
+/// inclination_deg). A wind is "none" (the default), "default" (the profile shipped for guidance
+/// or for truth) or a CSV file path. So `truth_density_factor=0.9` and
+/// `truth={"density_factor": 0.9}` are the same dispersion.
 #[pyclass(name = "Scenario", module = "ghv", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct Scenario {

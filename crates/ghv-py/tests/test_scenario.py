@@ -64,6 +64,64 @@ def test_toml_round_trip_and_replace():
     assert "85000 ft" in repr(sc) and "rt" in repr(sc)
 
 
+def test_simulation_tables():
+    """[guidance], [truth] and [tolerance] (read by ghv.simulate): defaults and the keyword forms."""
+    d = ghv.Scenario().to_dict()
+    # The defaults of the dissertation's guidance runs (Sec. 7.2): 1 Hz re-plans, final time held
+    # in the last 50 s, no re-plan in the last 20 s, no wind, nominal truth models, RK4 at 0.02 s.
+    defaults = {
+        "guidance": {
+            "rate_hz": 1.0,
+            "freeze_tf_s": 50.0,
+            "open_loop_last_s": 20.0,
+            "wind": "none",
+            "qbar_lookahead_s": 5.0,
+            "throttle_min": 0.1,
+        },
+        "truth": {
+            "density_factor": 1.0,
+            "density_sinusoid": False,
+            "thrust_factor": 1.0,
+            "cl0_factor": 1.0,
+            "wind": "none",
+            "step_s": 0.02,
+            "attitude_lag_s": 0.0,
+        },
+        "tolerance": {
+            "altitude_ft": 500.0,
+            "speed_ft_s": 20.0,
+            "flight_path_deg": 0.2,
+            "inclination_deg": 0.05,
+        },
+    }
+    for table, keys in defaults.items():
+        for k, v in keys.items():
+            assert d[table][k] == v, f"{table}.{k}"
+    assert "qbar_max_psf" not in d["guidance"]  # no q-bar limit unless given
+    flat = ghv.Scenario(
+        guidance_wind="default",
+        guidance_qbar_max_psf=1000,
+        truth_density_factor=0.9,
+        truth_density_sinusoid=True,
+        tolerance_altitude_ft=250.0,
+    )
+    nested = ghv.Scenario(
+        guidance={"wind": "default", "qbar_max_psf": 1000.0},
+        truth={"density_factor": 0.9, "density_sinusoid": True},
+        tolerance={"altitude_ft": 250},
+    )
+    text = ghv.Scenario(
+        '[guidance]\nwind = "default"\nqbar_max_psf = 1000.0\n'
+        "[truth]\ndensity_factor = 0.9\ndensity_sinusoid = true\n"
+        "[tolerance]\naltitude_ft = 250.0\n"
+    )
+    assert flat == nested == text
+    assert ghv.Scenario.from_toml(flat.to_toml()) == flat
+    d = flat.to_dict()
+    assert d["guidance"]["qbar_max_psf"] == 1000.0 and d["truth"]["density_factor"] == 0.9
+    assert flat.replace(truth_density_factor=1.0).to_dict()["truth"]["density_sinusoid"] is True
+
+
 @pytest.mark.parametrize(
     "kwargs, key",
     [
@@ -78,6 +136,13 @@ def test_toml_round_trip_and_replace():
         (dict(constraints_alpha_max_deg=30.0), "constraints.alpha_max_deg"),
         (dict(solver_nodes=5), "solver.nodes"),
         (dict(initial_velocity_frame="sideways"), "initial.velocity_frame"),
+        (dict(truth_density=0.9), "truth.density"),  # the simulation tables too
+        (dict(truth_density_factor=20.0), "truth.density_factor"),
+        (dict(guidance={"rate": 2.0}), "guidance.rate"),
+        (dict(guidance_rate_hz=0.0), "guidance.rate_hz"),
+        (dict(guidance_throttle_min=1.5), "guidance.throttle_min"),
+        (dict(tolerance_altitude_ft=-1.0), "tolerance.altitude_ft"),
+        (dict(truth_density_sinusoid=2.0), "truth.density_sinusoid"),  # wrong type
     ],
 )
 def test_bad_keywords_name_the_key(kwargs, key):

@@ -7,6 +7,11 @@ The solver is Rust (the ``ghv`` workspace); this package is its Python front::
     sol.final_weight_lb, sol.histories["altitude_ft"]
     ghv.plot([sol], "ascent.png")
 
+    sc = ghv.Scenario(truth_density_factor=0.9)  # a dispersed truth atmosphere
+    closed, open_ = ghv.simulate(sc), ghv.simulate(sc, open_loop=True)
+    closed.targets_met, open_.altitude_error_ft
+    ghv.plot([closed, open_], "dispersion.png")  # closed and open loop overlaid
+
 Interface units are feet, ft/s, pounds, seconds, degrees and psf.
 """
 
@@ -17,8 +22,11 @@ from ghv._ghv import (
     ModelError,
     Scenario,
     ScenarioError,
+    SimResult,
+    SimulationError,
     Solution,
     __version__,
+    simulate,
     solve,
     solve_many,
 )
@@ -30,10 +38,13 @@ __all__ = [
     "ModelError",
     "Scenario",
     "ScenarioError",
+    "SimResult",
+    "SimulationError",
     "Solution",
     "__version__",
     "models",
     "plot",
+    "simulate",
     "solve",
     "solve_many",
 ]

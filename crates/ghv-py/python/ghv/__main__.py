@@ -1,7 +1,12 @@
-"""``python -m ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--plot FILE]``: the ``ghv`` CLI.
+"""The ``ghv`` CLI from Python::
 
-Exit codes as ``ghv solve``: 0 converged, 1 the solve failed (reason on stderr), 2 invalid
-scenario or usage.
+    python -m ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--plot FILE]
+    python -m ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--plot FILE] [--open-loop]
+                           [--tail time|speed|track]
+
+Exit codes as ``ghv``: of ``solve`` 0 converged, 1 the solve failed (reason on stderr); of
+``simulate`` 0 the run completed (whether or not the targets are met), 1 it could not complete
+(nominal plan failed, a model left its envelope); of both 2 invalid scenario or usage.
 """
 
 from __future__ import annotations
@@ -44,6 +49,43 @@ def _summary(sc: "ghv.Scenario", s: "ghv.Solution") -> str:
     return "\n".join(lines)
 
 
+def _sim_summary(sc: "ghv.Scenario", r: "ghv.SimResult") -> str:
+    t = sc.to_dict()["target"]
+    lines = [
+        f"ghv simulate ({r.mode}): {r.name or 'scenario'}",
+        f"  target    {t['altitude_ft']:>10.0f} ft  {t['speed_ft_s']:>8.0f} ft/s  "
+        f"{t['inclination_deg']:>6.2f} deg incl  {t['flight_path_deg']:>6.2f} deg fpa",
+    ]
+    rows = [
+        ("targets met", f"{r.targets_met}"),
+        ("final time (s)", f"{r.final_time_s:.2f} (plan {r.plan_final_time_s:.2f})"),
+        ("final weight (lb)", f"{r.final_weight_lb:.1f} (plan {r.plan_final_weight_lb:.1f})"),
+        ("final altitude (ft)", f"{r.final_altitude_ft:.1f} ({r.altitude_error_ft:+.1f})"),
+        (
+            "final inertial speed (ft/s)",
+            f"{r.final_inertial_speed_ft_s:.2f} ({r.speed_error_ft_s:+.2f})",
+        ),
+        (
+            "final inclination (deg)",
+            f"{r.final_inclination_deg:.4f} ({r.inclination_error_deg:+.4f})",
+        ),
+        (
+            "final flight path (deg)",
+            f"{r.final_flight_path_deg:.4f} ({r.flight_path_error_deg:+.4f})",
+        ),
+        ("alpha min / max (deg)", f"{r.min_alpha_deg:.2f} / {r.max_alpha_deg:.2f}"),
+        ("max qbar (psf)", f"{r.max_qbar_psf:.1f}"),
+        ("min throttle phi_t / eta", f"{r.min_throttle:.3f} / {r.min_eta:.3f}"),
+        (
+            "re-plans",
+            f"{r.replans} ({r.replan_failures} failed), median {r.replan_ms_median:.1f} ms,"
+            f" max {r.replan_ms_max:.1f} ms",
+        ),
+    ]
+    lines += [f"  {name:<28} {value}" for name, value in rows]
+    return "\n".join(lines)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # usage errors exit 2, as the CLI
         self.print_usage(sys.stderr)
@@ -59,6 +101,20 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--json", action="store_true", help="print the solution as JSON")
     p.add_argument("--csv", metavar="FILE", help="write the node histories as CSV")
     p.add_argument("--plot", metavar="FILE", help="write the figure set (PNG/SVG/PDF)")
+    q = sub.add_parser("simulate", help="simulate a scenario closed (or open) loop")
+    q.add_argument("scenario", nargs="?", help="scenario TOML file")
+    q.add_argument("--json", action="store_true", help="print the result as JSON")
+    q.add_argument("--csv", metavar="FILE", help="write the telemetry histories as CSV")
+    q.add_argument("--plot", metavar="FILE", help="write the figure set (PNG/SVG/PDF)")
+    q.add_argument(
+        "--open-loop", action="store_true", help="fly the nominal plan's commands, no re-plans"
+    )
+    q.add_argument(
+        "--tail",
+        choices=("time", "speed", "track"),
+        default=None,
+        help="how the closed loop flies the last plan (default: track)",
+    )
     args = parser.parse_args(argv)
 
     try:
@@ -67,22 +123,30 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"ghv: {e}", file=sys.stderr)
         return 2
     try:
-        sol = ghv.solve(sc)
+        if args.command == "simulate":
+            run = ghv.simulate(sc, open_loop=args.open_loop, tail=args.tail)
+        else:
+            run = ghv.solve(sc)
     except ghv.ScenarioError as e:
         print(f"ghv: {e}", file=sys.stderr)
         return 2
-    except ghv.ConvergenceError as e:
+    except (ghv.ConvergenceError, ghv.SimulationError) as e:
         print(f"ghv: {e}", file=sys.stderr)
         return 1
     try:
         if args.csv:
-            sol.to_csv(args.csv)
+            run.to_csv(args.csv)
         if args.plot:
-            ghv.plot([sol], args.plot)
+            ghv.plot([run], args.plot)
     except (OSError, ImportError) as e:
         print(f"ghv: {e}", file=sys.stderr)
         return 1
-    print(sol.to_json() if args.json else _summary(sc, sol))
+    if args.json:
+        print(run.to_json())
+    elif args.command == "simulate":
+        print(_sim_summary(sc, run))
+    else:
+        print(_summary(sc, run))
     return 0
 
 
