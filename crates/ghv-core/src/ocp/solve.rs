@@ -863,8 +863,9 @@ pub fn load_seed<const CAP: usize>(ws: &mut AscentWorkspace<CAP>, m: usize) -> R
 /// nominal case; a test regenerates it). Returns the report and the path that succeeded (or
 /// was tried last); `ws.m` is the grid solved.
 ///
-/// The paths from the stored solution run on `m` intervals and, if neither converges, again
-/// on grids twice as fine up to `m_max` (then the chain runs on `m`): near the highest targets
+/// The paths from the stored solution run on `m` intervals and, if neither converges but one
+/// stalled near the end of a link ([`REFINE_REACHED`]), again on grids twice as fine up to
+/// `m_max` (then the chain runs on `m`): near the highest targets
 /// the optimal roll swings fast in the last seconds (the roll is undefined where Pv lies along
 /// Vr), and on a coarse grid the discrete family folds short of the target (90,000 ft to
 /// 200,000 ft at 16,000 ft/s: M = 100 stalls near 199,600 ft, M = 200 converges in 47
@@ -894,7 +895,9 @@ where
     // fast target from a higher start).
     // The grid ladder m, 2m, 4m, ... <= m_max (the grid doubles: a few rungs at most).
     let mut grid = m.max(1);
-    while grid <= m_max.max(m) && grid < CAP {
+    let mut near = true; // a path of the last rung stalled near its end
+    while near && grid <= m_max.max(m) && grid < CAP {
+        near = false;
         for staged in [false, true] {
             load_seed(ws, grid)?;
             let mut cur = from;
@@ -933,6 +936,7 @@ where
                 steps += c.steps;
                 last = c.last;
                 if !c.converged {
+                    near |= c.reached >= REFINE_REACHED;
                     ok = false;
                     break;
                 }
@@ -969,6 +973,11 @@ where
     r.newton_iterations += iterations;
     Ok((r, ColdPath::Chain))
 }
+
+/// [`solve_cold`] tries a finer grid only when a path stalled this close to the end of its
+/// link (a fold just short of the target); a stall far from it (an unreachable target) is
+/// not a matter of the grid.
+pub const REFINE_REACHED: f64 = 0.9;
 
 /// `cur` with parameter group `g` of the staged path taken from `goal`.
 fn advance_group(cur: &Params, goal: &Params, g: usize) -> Params {
