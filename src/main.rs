@@ -59,14 +59,17 @@ struct Opts {
     json: bool,
     csv: Option<String>,
     verbose: bool,
+    sim: ghv_guidance::sim::SimOptions,
 }
 
-fn parse(args: &[String]) -> Result<Opts, String> {
+/// Parses the options of `solve` (`simulate`: also `--open-loop` and `--tail`).
+fn parse(args: &[String], simulate: bool) -> Result<Opts, String> {
     let mut o = Opts {
         file: None,
         json: false,
         csv: None,
         verbose: false,
+        sim: ghv_guidance::sim::SimOptions::default(),
     };
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -74,6 +77,13 @@ fn parse(args: &[String]) -> Result<Opts, String> {
             "--json" => o.json = true,
             "--verbose" | "-v" => o.verbose = true,
             "--csv" => o.csv = Some(it.next().ok_or("--csv needs a file name")?.clone()),
+            "--open-loop" if simulate => o.sim.open_loop = true,
+            "--tail" if simulate => {
+                o.sim.tail = it
+                    .next()
+                    .and_then(|s| ghv_guidance::sim::TailMode::parse(s))
+                    .ok_or("--tail needs time, speed or track")?
+            }
             s if s.starts_with('-') => return Err(format!("unknown option {s}")),
             s => {
                 if o.file.is_some() {
@@ -86,53 +96,40 @@ fn parse(args: &[String]) -> Result<Opts, String> {
     Ok(o)
 }
 
-fn load(file: &Option<String>) -> Result<Scenario, String> {
-    match file {
+/// The options and the scenario of a command, or its exit code (2: usage or invalid scenario).
+fn setup(args: &[String], simulate: bool) -> Result<(Opts, Scenario), ExitCode> {
+    let opts = parse(args, simulate).map_err(|e| {
+        eprintln!("ghv: {e}\n{USAGE}");
+        ExitCode::from(2)
+    })?;
+    let sc = match &opts.file {
         None => Ok(Scenario::nominal()),
-        Some(path) => {
-            let text =
-                std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
-            Scenario::from_toml(&text).map_err(|e| e.to_string())
-        }
+        Some(path) => std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {path}: {e}"))
+            .and_then(|text| Scenario::from_toml(&text).map_err(|e| e.to_string())),
     }
+    .map_err(|e| {
+        eprintln!("ghv: {e}");
+        ExitCode::from(2)
+    })?;
+    Ok((opts, sc))
 }
 
-fn solve(args: &[String]) -> ExitCode {
-    let opts = match parse(args) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("ghv: {e}\n{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    let sc = match load(&opts.file) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("ghv: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let mut planner = Planner::new();
-    planner.verbose = opts.verbose;
-    let sol = match planner.solve(&sc, None) {
-        Ok(s) => s,
-        Err(PlanError::Scenario(e)) => {
-            eprintln!("ghv: {e}");
-            return ExitCode::from(2);
-        }
-        Err(e) => {
-            eprintln!("ghv: {e}");
-            return ExitCode::from(1);
-        }
-    };
+/// Writes the result: `--csv` through `write_csv`, then JSON (`--json`) or the summary.
+fn output<T: serde::Serialize>(
+    opts: &Opts,
+    value: &T,
+    write_csv: fn(&T, &str) -> std::io::Result<()>,
+    summary: impl FnOnce(),
+) -> ExitCode {
     if let Some(path) = &opts.csv {
-        if let Err(e) = write_csv(&sol, path) {
+        if let Err(e) = write_csv(value, path) {
             eprintln!("ghv: cannot write {path}: {e}");
             return ExitCode::from(1);
         }
     }
     if opts.json {
-        match serde_json::to_string(&sol) {
+        match serde_json::to_string(value) {
             Ok(s) => println!("{s}"),
             Err(e) => {
                 eprintln!("ghv: {e}");
@@ -140,9 +137,26 @@ fn solve(args: &[String]) -> ExitCode {
             }
         }
     } else {
-        print_summary(&sc, &sol);
+        summary();
     }
     ExitCode::SUCCESS
+}
+
+fn solve(args: &[String]) -> ExitCode {
+    let (opts, sc) = match setup(args, false) {
+        Ok(x) => x,
+        Err(code) => return code,
+    };
+    let mut planner = Planner::new();
+    planner.verbose = opts.verbose;
+    match planner.solve(&sc, None) {
+        Ok(sol) => output(&opts, &sol, write_csv, || print_summary(&sc, &sol)),
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            let invalid = matches!(e, PlanError::Scenario(_));
+            ExitCode::from(if invalid { 2 } else { 1 })
+        }
+    }
 }
 
 /// Writes the histories as CSV, one row per node.
@@ -222,68 +236,18 @@ fn print_summary(sc: &Scenario, s: &Solution) {
 }
 
 fn simulate(args: &[String]) -> ExitCode {
-    let mut sim = ghv_guidance::sim::SimOptions::default();
-    let mut rest: Vec<String> = Vec::new();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--open-loop" => sim.open_loop = true,
-            "--tail" => match it
-                .next()
-                .and_then(|s| ghv_guidance::sim::TailMode::parse(s))
-            {
-                Some(t) => sim.tail = t,
-                None => {
-                    eprintln!("ghv: --tail needs time, speed or track\n{USAGE}");
-                    return ExitCode::from(2);
-                }
-            },
-            _ => rest.push(a.clone()),
-        }
-    }
-    let opts = match parse(&rest) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("ghv: {e}\n{USAGE}");
-            return ExitCode::from(2);
-        }
+    let (opts, sc) = match setup(args, true) {
+        Ok(x) => x,
+        Err(code) => return code,
     };
-    let sc = match load(&opts.file) {
-        Ok(s) => s,
+    match ghv_guidance::sim::simulate(&sc, &opts.sim) {
+        Ok(res) => output(&opts, &res, write_sim_csv, || print_sim_summary(&sc, &res)),
         Err(e) => {
             eprintln!("ghv: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let res = match ghv_guidance::sim::simulate(&sc, &sim) {
-        Ok(r) => r,
-        Err(SimError::Plan(PlanError::Scenario(e))) => {
-            eprintln!("ghv: {e}");
-            return ExitCode::from(2);
-        }
-        Err(e) => {
-            eprintln!("ghv: {e}");
-            return ExitCode::from(1);
-        }
-    };
-    if let Some(path) = &opts.csv {
-        if let Err(e) = write_sim_csv(&res, path) {
-            eprintln!("ghv: cannot write {path}: {e}");
-            return ExitCode::from(1);
+            let invalid = matches!(e, SimError::Plan(PlanError::Scenario(_)));
+            ExitCode::from(if invalid { 2 } else { 1 })
         }
     }
-    if opts.json {
-        match serde_json::to_string(&res) {
-            Ok(s) => println!("{s}"),
-            Err(e) => {
-                eprintln!("ghv: {e}");
-                return ExitCode::from(1);
-            }
-        }
-    } else {
-        print_sim_summary(&sc, &res);
-    }
-    ExitCode::SUCCESS
 }
 
 /// Writes the simulation histories as CSV, one row per output time.
