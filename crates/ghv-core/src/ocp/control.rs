@@ -88,19 +88,19 @@ pub fn pv_roll(
     let v = [x[3], x[4], x[5]];
     let h_ft = (v3::norm(&r) - 1.0) * R0_FT;
     let vr = air_velocity(models.wind, env, &r, &v, h_ft)?;
-    let (one_vr, e1, e2, _) = wind_frame(&r, &vr)?;
+    let (_, e1, e2, _) = wind_frame(&r, &vr)?;
     let pv = [p[3], p[4], p[5]];
     let (c1, c2) = (v3::dot(&pv, &e1), v3::dot(&pv, &e2));
     let perp = libm::sqrt(c1 * c1 + c2 * c2);
     let pn = v3::norm(&pv);
-    let _ = one_vr;
     if !(perp > 1e-10 * pn) {
         return Ok(hint);
     }
     Ok(libm::atan2(c2, c1))
 }
 
-fn h_alpha(
+/// H with its derivatives in alpha (`K = 1`) or in (alpha, roll) (`K = 2`).
+fn h_jet<const K: usize>(
     models: &Models<'_>,
     env: &Environment,
     s: &OcpSettings,
@@ -108,11 +108,12 @@ fn h_alpha(
     p: &[f64; 7],
     alpha: f64,
     roll: f64,
-) -> Result<Jet<1>, Error> {
-    let xs: [Jet<1>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
+) -> Result<Jet<K>, Error> {
+    let xs: [Jet<K>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
     let u = Control {
-        alpha: Jet::<1>::variable(alpha, 0),
-        roll: Jet::constant(roll),
+        alpha: Jet::<K>::variable(alpha, 0),
+        // Index 1 is past the jet for K = 1: the roll is then a constant.
+        roll: Jet::<K>::variable(roll, 1),
     };
     Ok(hamiltonian(models, env, s, &xs, p, &u)?.0)
 }
@@ -154,7 +155,7 @@ fn best_on_branch(
     let mut a_lo = (a_best - step).max(lo);
     let mut a_hi = (a_best + step).min(hi);
     let mut a = a_best;
-    let mut j = h_alpha(models, env, s, x, p, a, roll)?;
+    let mut j = h_jet::<1>(models, env, s, x, p, a, roll)?;
     // A maximum on a bound: the slope points out of the allowed range there.
     if (best_k == 0 && j.g[0] <= 0.0) || (best_k + 1 == n && j.g[0] >= 0.0) {
         return Ok(ControlSolution {
@@ -179,14 +180,14 @@ fn best_on_branch(
         }
         let done = (next - a).abs() < tol || (a_hi - a_lo) < tol;
         a = next;
-        j = h_alpha(models, env, s, x, p, a, roll)?;
+        j = h_jet::<1>(models, env, s, x, p, a, roll)?;
         if done {
             break;
         }
     }
     // Never return something worse than the scan found.
     if j.v < best_h {
-        let jb = h_alpha(models, env, s, x, p, a_best, roll)?;
+        let jb = h_jet::<1>(models, env, s, x, p, a_best, roll)?;
         return Ok(ControlSolution {
             alpha: a_best,
             roll,
@@ -204,23 +205,6 @@ fn best_on_branch(
     })
 }
 
-fn h_jet2(
-    models: &Models<'_>,
-    env: &Environment,
-    s: &OcpSettings,
-    x: &[f64; 7],
-    p: &[f64; 7],
-    alpha: f64,
-    roll: f64,
-) -> Result<Jet<2>, Error> {
-    let xs: [Jet<2>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
-    let u = Control {
-        alpha: Jet::<2>::variable(alpha, 0),
-        roll: Jet::<2>::variable(roll, 1),
-    };
-    Ok(hamiltonian(models, env, s, &xs, p, &u)?.0)
-}
-
 /// Joint ascent in (alpha, roll) from a branch's best point, for a regularized roll (with no
 /// roll regularization the branch roll is already optimal for every alpha). Monotone in H,
 /// projected on the alpha bounds, capped.
@@ -234,7 +218,7 @@ fn polish_2d(
 ) -> Result<ControlSolution, Error> {
     let (lo, hi) = (s.alpha_min, s.alpha_max);
     let (mut a, mut r) = (start.alpha, start.roll);
-    let mut j = h_jet2(models, env, s, x, p, a, r)?;
+    let mut j = h_jet::<2>(models, env, s, x, p, a, r)?;
     let max_da = 2.0 * PI / 180.0;
     for _ in 0..s.alpha_refine_iterations {
         let (g, hm) = (j.g, j.h);
@@ -275,7 +259,7 @@ fn polish_2d(
         for _ in 0..20 {
             let at = (a + da).clamp(lo, hi);
             let rt = wrap(r + dr);
-            let jt = h_jet2(models, env, s, x, p, at, rt)?;
+            let jt = h_jet::<2>(models, env, s, x, p, at, rt)?;
             if jt.v >= j.v {
                 accepted = true;
                 let small = (at - a).abs() < 1e-13 && wrap(rt - r).abs() < 1e-13;
