@@ -353,8 +353,12 @@ pub trait Scalar:
     fn cst(v: f64) -> Self;
     /// The value without derivatives.
     fn value(&self) -> f64;
+    /// Reciprocal.
+    fn recip(self) -> Self;
     /// Square root.
     fn sqrt(self) -> Self;
+    /// Natural logarithm.
+    fn ln(self) -> Self;
     /// Sine.
     fn sin(self) -> Self;
     /// Cosine.
@@ -372,6 +376,14 @@ impl Scalar for f64 {
     #[inline]
     fn value(&self) -> f64 {
         *self
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        libm::log(self)
     }
     #[inline]
     fn sqrt(self) -> Self {
@@ -399,6 +411,14 @@ impl<const N: usize> Scalar for Jet<N> {
     #[inline]
     fn value(&self) -> f64 {
         self.v
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        Jet::recip(&self)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        Jet::ln(&self)
     }
     #[inline]
     fn sqrt(self) -> Self {
@@ -605,6 +625,15 @@ impl<const N: usize> Scalar for Dual<N> {
     #[inline]
     fn value(&self) -> f64 {
         self.v
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        let r = 1.0 / self.v;
+        self.map(r, -r * r)
+    }
+    #[inline]
+    fn ln(self) -> Self {
+        self.map(libm::log(self.v), 1.0 / self.v)
     }
     #[inline]
     fn sqrt(self) -> Self {

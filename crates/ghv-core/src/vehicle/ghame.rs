@@ -49,9 +49,8 @@
 use super::ghame_data as data;
 use super::{
     axial_normal_generic, AeroSample, AeroValues, Aerodynamics, Engine, EngineSample, EngineValues,
-    Real,
 };
-use crate::ad::Jet;
+use crate::ad::{Jet, Scalar};
 use crate::units::{DEG, G0_FT_S2};
 use crate::Error;
 
@@ -238,7 +237,7 @@ fn check_throttle(throttle: f64) -> Result<f64, Error> {
 
 /// An aero fit, Eqs. (A.8)-(A.11), in the printed nesting
 /// `c0 + x(c1 + x(c2 + x c3)) + y(c4 + y(c5 + y c6)) + xy(c7 + y c8 + x c9)`.
-pub(crate) fn aero_fit<S: Real>(c: &[f64; 10], x: S, y: S) -> S {
+pub(crate) fn aero_fit<S: Scalar>(c: &[f64; 10], x: S, y: S) -> S {
     let px = ((x * c[3] + c[2]) * x + c[1]) * x;
     let py = ((y * c[6] + c[5]) * y + c[4]) * y;
     let pxy = x * y * (y * c[8] + x * c[9] + c[7]);
@@ -246,14 +245,14 @@ pub(crate) fn aero_fit<S: Real>(c: &[f64; 10], x: S, y: S) -> S {
 }
 
 /// The CT fit, Eq. (A.14), at alpha (deg) and Mach.
-pub(crate) fn ct_fit<S: Real>(alpha_deg: S, mach: S) -> S {
+pub(crate) fn ct_fit<S: Scalar>(alpha_deg: S, mach: S) -> S {
     let (x, y) = (alpha_deg, mach.ln());
     let c = &CT_FIT;
     (x * c[2] + c[1]) * x + (y * c[4] + c[3]) * y + x * y * c[5] + c[0]
 }
 
 /// The Mach part `sum_{k>=3} b_k f_k(M)` of the Isp fit's `z`.
-fn isp_fit_mach_part<S: Real>(mach: S) -> S {
+fn isp_fit_mach_part<S: Scalar>(mach: S) -> S {
     let b = &ISP_FIT;
     let (m, lm) = (mach, mach.ln());
     let m2 = m * m;
@@ -261,15 +260,15 @@ fn isp_fit_mach_part<S: Real>(mach: S) -> S {
 }
 
 /// The Isp fit `1000/z`, Eq. (A.22), exactly as printed (valid for phi_t > 0; see [`isp_model_fit`]).
-pub(crate) fn isp_fit_raw<S: Real>(mach: S, throttle: S) -> S {
+pub(crate) fn isp_fit_raw<S: Scalar>(mach: S, throttle: S) -> S {
     let b = &ISP_FIT;
     let z = isp_fit_mach_part(mach) + throttle.sqrt().recip() * b[1] + throttle.recip() * b[2];
     (z + b[0]).recip() * 1000.0
 }
 
 /// The fit-based Isp model: the fit for phi_t >= 0.25, its linear continuation below.
-pub(crate) fn isp_model_fit<S: Real>(mach: S, throttle: S) -> S {
-    if throttle.val() >= ISP_FIT_THROTTLE_MIN {
+pub(crate) fn isp_model_fit<S: Scalar>(mach: S, throttle: S) -> S {
+    if throttle.value() >= ISP_FIT_THROTTLE_MIN {
         return isp_fit_raw(mach, throttle);
     }
     let b = &ISP_FIT;
@@ -295,9 +294,9 @@ fn cell(bp: &[f64], x: f64) -> usize {
 }
 
 /// Bilinear interpolation of a 9 x 13 table at (row coordinate, Mach).
-pub(crate) fn bilinear<S: Real>(table: &[[f64; 13]; 9], rows: &[f64; 9], r: S, mach: S) -> S {
-    let i = cell(rows, r.val());
-    let j = cell(&data::MACH, mach.val());
+pub(crate) fn bilinear<S: Scalar>(table: &[[f64; 13]; 9], rows: &[f64; 9], r: S, mach: S) -> S {
+    let i = cell(rows, r.value());
+    let j = cell(&data::MACH, mach.value());
     let t = (r - rows[i]) * (1.0 / (rows[i + 1] - rows[i]));
     let u = (mach - data::MACH[j]) * (1.0 / (data::MACH[j + 1] - data::MACH[j]));
     let (f00, f01) = (table[i][j], table[i][j + 1]);
@@ -315,11 +314,11 @@ impl GhameAero {
     }
 
     /// (CL0, CLalpha [per deg], CD0, CDalpha [per deg]) at Mach and alpha (rad).
-    pub(crate) fn components<S: Real>(&self, mach: S, alpha_rad: S) -> [S; 4] {
+    pub(crate) fn components<S: Scalar>(&self, mach: S, alpha_rad: S) -> [S; 4] {
         let a = alpha_rad * DEG;
         match self.source {
             ModelSource::Fit => {
-                let m = if mach.val() < AERO_FIT_MACH_MIN {
+                let m = if mach.value() < AERO_FIT_MACH_MIN {
                     S::cst(AERO_FIT_MACH_MIN)
                 } else {
                     mach
@@ -342,7 +341,7 @@ impl GhameAero {
     }
 
     /// (CL, CD, CA, CN) at checked inputs.
-    fn eval<S: Real>(&self, mach: S, alpha_rad: S) -> [S; 4] {
+    fn eval<S: Scalar>(&self, mach: S, alpha_rad: S) -> [S; 4] {
         let [cl0, cla, cd0, cda] = self.components(mach, alpha_rad);
         let a = alpha_rad * DEG;
         let cl = cl0 * self.cl0_factor + cla * a;
@@ -402,7 +401,7 @@ impl GhameEngine {
         ))
     }
 
-    fn ct<S: Real>(&self, mach: S, alpha_rad: S) -> S {
+    fn ct<S: Scalar>(&self, mach: S, alpha_rad: S) -> S {
         let a = alpha_rad * DEG;
         match self.source {
             ModelSource::Fit => ct_fit(a, mach),
@@ -410,7 +409,7 @@ impl GhameEngine {
         }
     }
 
-    fn isp<S: Real>(&self, mach: S, throttle: S) -> S {
+    fn isp<S: Scalar>(&self, mach: S, throttle: S) -> S {
         match self.source {
             ModelSource::Fit => isp_model_fit(mach, throttle),
             ModelSource::Table => bilinear(&data::ISP_TABLE, &data::THROTTLE, throttle, mach),
@@ -418,7 +417,7 @@ impl GhameEngine {
     }
 
     /// (thrust, Isp, fuel flow) at checked inputs, Eq. (5.10).
-    fn eval<S: Real>(&self, rho: S, vr: S, mach: S, alpha_rad: S, throttle: S) -> [S; 3] {
+    fn eval<S: Scalar>(&self, rho: S, vr: S, mach: S, alpha_rad: S, throttle: S) -> [S; 3] {
         let ct = self.ct(mach, alpha_rad);
         let isp = self.isp(mach, throttle);
         let air = rho * vr * ct * CAPTURE_AREA_FT2;

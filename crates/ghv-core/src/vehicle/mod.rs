@@ -11,9 +11,7 @@
 //! [`Engine::values`]) for the truth propagator; for GHAME it runs the same code with `f64` in
 //! place of the jets, so its numbers equal the jets' values bit for bit.
 
-use core::ops::{Add, Mul, Sub};
-
-use crate::ad::Jet;
+use crate::ad::{Jet, Scalar};
 use crate::Error;
 
 pub mod ghame;
@@ -174,100 +172,12 @@ pub fn axial_normal_jet<const N: usize>(
     axial_normal_generic(cl, cd, alpha_rad)
 }
 
-pub(crate) fn axial_normal_generic<S: Real>(cl: S, cd: S, alpha: S) -> (S, S) {
+/// The models are written once over [`Scalar`] (`f64` for fast values, [`Jet`] for partials,
+/// with identical values: every operation is the same IEEE operation in both; no `/` between
+/// two scalars is used, only `recip`).
+pub(crate) fn axial_normal_generic<S: Scalar>(cl: S, cd: S, alpha: S) -> (S, S) {
     let (s, c) = (alpha.sin(), alpha.cos());
     (cd * c - cl * s, cl * c + cd * s)
-}
-
-/// The arithmetic the models are written in, implemented by `f64` and [`Jet`], so that one
-/// piece of code gives both the fast values and the jets (with identical values: every
-/// operation is the same IEEE operation in both; no `/` between two scalars is used, only
-/// `recip`).
-pub(crate) trait Real:
-    Copy
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Add<f64, Output = Self>
-    + Sub<f64, Output = Self>
-    + Mul<f64, Output = Self>
-{
-    /// A constant.
-    fn cst(v: f64) -> Self;
-    /// The value.
-    fn val(&self) -> f64;
-    /// Reciprocal.
-    fn recip(self) -> Self;
-    /// Square root.
-    fn sqrt(self) -> Self;
-    /// Natural logarithm.
-    fn ln(self) -> Self;
-    /// Sine.
-    fn sin(self) -> Self;
-    /// Cosine.
-    fn cos(self) -> Self;
-}
-
-impl Real for f64 {
-    #[inline]
-    fn cst(v: f64) -> Self {
-        v
-    }
-    #[inline]
-    fn val(&self) -> f64 {
-        *self
-    }
-    #[inline]
-    fn recip(self) -> Self {
-        1.0 / self
-    }
-    #[inline]
-    fn sqrt(self) -> Self {
-        libm::sqrt(self)
-    }
-    #[inline]
-    fn ln(self) -> Self {
-        libm::log(self)
-    }
-    #[inline]
-    fn sin(self) -> Self {
-        libm::sin(self)
-    }
-    #[inline]
-    fn cos(self) -> Self {
-        libm::cos(self)
-    }
-}
-
-impl<const N: usize> Real for Jet<N> {
-    #[inline]
-    fn cst(v: f64) -> Self {
-        Jet::constant(v)
-    }
-    #[inline]
-    fn val(&self) -> f64 {
-        self.v
-    }
-    #[inline]
-    fn recip(self) -> Self {
-        Jet::recip(&self)
-    }
-    #[inline]
-    fn sqrt(self) -> Self {
-        Jet::sqrt(&self)
-    }
-    #[inline]
-    fn ln(self) -> Self {
-        Jet::ln(&self)
-    }
-    #[inline]
-    fn sin(self) -> Self {
-        Jet::sin(&self)
-    }
-    #[inline]
-    fn cos(self) -> Self {
-        Jet::cos(&self)
-    }
 }
 
 #[cfg(test)]
