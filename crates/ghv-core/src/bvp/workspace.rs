@@ -274,19 +274,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         t1: f64,
         y: &[SVector<f64, N>],
     ) -> Result<f64, Error> {
-        self.setup(problem.n_left(), t0, t1, y)?;
-        self.phase = PHASE_EMPTY;
-        let mut calls = 0;
-        match self.sweep(problem, y, false, &mut calls) {
-            Ok((max, _)) => {
-                self.phase = PHASE_RESIDUAL;
-                Ok(max)
-            }
-            Err(EvalFail::Problem(e)) => Err(e),
-            Err(EvalFail::NonFinite) => Err(Error::NonFinite {
-                what: "BVP residual",
-            }),
-        }
+        self.evaluate(problem, t0, t1, y, false)
     }
 
     /// Evaluates the residual and assembles the Jacobian `dE/dY` at `y`; returns `max |E|`.
@@ -298,17 +286,36 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         t1: f64,
         y: &[SVector<f64, N>],
     ) -> Result<f64, Error> {
+        self.evaluate(problem, t0, t1, y, true)
+    }
+
+    fn evaluate<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        t0: f64,
+        t1: f64,
+        y: &[SVector<f64, N>],
+        jacobian: bool,
+    ) -> Result<f64, Error> {
         self.setup(problem.n_left(), t0, t1, y)?;
         self.phase = PHASE_EMPTY;
         let mut calls = 0;
-        match self.sweep(problem, y, true, &mut calls) {
+        match self.sweep(problem, y, jacobian, &mut calls) {
             Ok((max, _)) => {
-                self.phase = PHASE_ASSEMBLED;
+                self.phase = if jacobian {
+                    PHASE_ASSEMBLED
+                } else {
+                    PHASE_RESIDUAL
+                };
                 Ok(max)
             }
             Err(EvalFail::Problem(e)) => Err(e),
             Err(EvalFail::NonFinite) => Err(Error::NonFinite {
-                what: "BVP Jacobian",
+                what: if jacobian {
+                    "BVP Jacobian"
+                } else {
+                    "BVP residual"
+                },
             }),
         }
     }

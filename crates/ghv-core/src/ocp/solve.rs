@@ -865,12 +865,11 @@ pub fn load_seed<const CAP: usize>(ws: &mut AscentWorkspace<CAP>, m: usize) -> R
 ///
 /// The paths from the stored solution run on `m` intervals and, if neither converges but one
 /// stalled near the end of a link ([`REFINE_REACHED`]), again on grids twice as fine up to
-/// `m_max` (then the chain runs on `m`): near the highest targets
-/// the optimal roll swings fast in the last seconds (the roll is undefined where Pv lies along
-/// Vr), and on a coarse grid the discrete family folds short of the target (90,000 ft to
-/// 200,000 ft at 16,000 ft/s: M = 100 stalls near 199,600 ft, M = 200 converges in 47
-/// iterations). A stalled coarse solution resampled to the fine grid is no good start there
-/// (tried), so each rung starts from the stored solution again.
+/// `m_max`; then the chain runs on `m`. Why: near the highest targets the optimal roll swings
+/// fast in the last seconds (the roll is undefined where Pv lies along Vr), and on a coarse
+/// grid the discrete family folds short of the target (90,000 ft to 200,000 ft at 16,000 ft/s:
+/// M = 100 stalls near 199,600 ft, M = 200 converges). A stalled coarse solution resampled to
+/// the fine grid is no good start there (tried), so each rung starts from the stored solution.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_cold<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
