@@ -27,11 +27,6 @@ use ghv_core::wind::NoWind;
 
 const M: usize = 100;
 
-/// The nominal case: the stored seed's parameters.
-fn nominal(_scales: &Scales) -> Params {
-    ghv_core::ocp::seed::seed_params()
-}
-
 fn bench(c: &mut Criterion) {
     let (atm, aero, eng, wind) = (
         Us76::default(),
@@ -46,25 +41,29 @@ fn bench(c: &mut Criterion) {
         wind: &wind,
     };
     let scales = Scales::new(280_000.0);
-    let goal = nominal(&scales);
+    // The nominal case: the stored seed's parameters.
+    let goal: Params = ghv_core::ocp::seed::seed_params();
     let cs = ContinuationSettings::default();
     let mut ws = AscentWorkspace::<{ M + 1 }>::new_boxed();
     let mut g = c.benchmark_group("ascent");
     g.sample_size(10).measurement_time(Duration::from_secs(30));
+    let chain = |ws: &mut AscentWorkspace<{ M + 1 }>| {
+        let r = cold_start(
+            ws,
+            models,
+            scales,
+            &OcpSettings::default(),
+            &goal,
+            M,
+            &cs,
+            |_, _, _| {},
+        )
+        .expect("cold start");
+        assert!(r.converged);
+    };
     g.bench_function("cold_solve", |b| {
         b.iter(|| {
-            let r = cold_start(
-                &mut ws,
-                models,
-                scales,
-                &OcpSettings::default(),
-                &goal,
-                M,
-                &cs,
-                |_, _, _| {},
-            )
-            .expect("cold start");
-            assert!(r.converged);
+            chain(&mut ws);
             black_box(ws.nodes[M][6])
         })
     });
@@ -89,18 +88,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     // Back to the nominal solution for the warm benches.
-    let r = cold_start(
-        &mut ws,
-        models,
-        scales,
-        &OcpSettings::default(),
-        &goal,
-        M,
-        &cs,
-        |_, _, _| {},
-    )
-    .expect("cold start");
-    assert!(r.converged);
+    chain(&mut ws);
     // The state 1 s along, flown with the plan's first command.
     let base = OcpSettings {
         control_search: ControlSearch::Local,
@@ -120,21 +108,20 @@ fn bench(c: &mut Criterion) {
     }
     let mut a1 = a0;
     a1.x0 = x;
-    let plan = AscentWorkspace::<{ M + 1 }>::new_boxed();
-    let mut plan = plan;
-    plan.nodes = ws.nodes;
-    plan.controls = ws.controls;
-    plan.m = M;
     let mut work = AscentWorkspace::<{ M + 1 }>::new_boxed();
+    // Each iteration starts from the nominal plan moved 1 s along.
+    let reload = |work: &mut AscentWorkspace<{ M + 1 }>| {
+        work.nodes = ws.nodes;
+        work.controls = ws.controls;
+        work.m = M;
+        work.resample(M, dt).expect("resample");
+    };
     let settings = default_bvp_settings();
     let chord = warm_bvp_settings();
     g.sample_size(30).measurement_time(Duration::from_secs(10));
     g.bench_function("warm_resolve", |b| {
         b.iter(|| {
-            work.nodes = plan.nodes;
-            work.controls = plan.controls;
-            work.m = M;
-            work.resample(M, dt).expect("resample");
+            reload(&mut work);
             let r = work.solve(&a1, &chord).expect("solve");
             assert!(r.converged());
             black_box(work.nodes[M][6])
@@ -142,10 +129,7 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("warm_resolve_full_newton", |b| {
         b.iter(|| {
-            work.nodes = plan.nodes;
-            work.controls = plan.controls;
-            work.m = M;
-            work.resample(M, dt).expect("resample");
+            reload(&mut work);
             let r = work.solve(&a1, &settings).expect("solve");
             assert!(r.converged());
             black_box(work.nodes[M][6])
@@ -153,10 +137,7 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("warm_resolve_secant", |b| {
         b.iter(|| {
-            work.nodes = plan.nodes;
-            work.controls = plan.controls;
-            work.m = M;
-            work.resample(M, dt).expect("resample");
+            reload(&mut work);
             let r = work
                 .solve_secant(&a1, &settings, 1e-3, 1e-9, 20)
                 .expect("solve");
