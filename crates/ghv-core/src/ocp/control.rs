@@ -205,6 +205,9 @@ fn best_on_branch(
     })
 }
 
+/// Newton steps in alpha and roll (rad) below this end the control refinement.
+const STEP_TOL: f64 = 1e-12;
+
 /// Joint ascent in (alpha, roll) from a branch's best point, for a regularized roll (with no
 /// roll regularization the branch roll is already optimal for every alpha). Monotone in H,
 /// projected on the alpha bounds, capped.
@@ -250,6 +253,11 @@ fn polish_2d(
         if !(da.is_finite() && dr.is_finite()) {
             break;
         }
+        // Converged: a Newton step this small cannot raise H beyond rounding, and the line
+        // search would only spend evaluations rejecting it.
+        if da.abs() < STEP_TOL && dr.abs() < STEP_TOL {
+            break;
+        }
         let big = (da.abs() / max_da).max(dr.abs() / 0.5);
         if big > 1.0 {
             da /= big;
@@ -281,7 +289,7 @@ fn polish_2d(
     Ok(finish(a, r, &j, lo, hi))
 }
 
-fn finish(a: f64, r: f64, j: &Jet<2>, lo: f64, hi: f64) -> ControlSolution {
+fn finish<const K: usize>(a: f64, r: f64, j: &Jet<K>, lo: f64, hi: f64) -> ControlSolution {
     let bound = if a <= lo + 1e-12 && j.g[0] <= 0.0 {
         -1
     } else if a >= hi - 1e-12 && j.g[0] >= 0.0 {
@@ -344,6 +352,60 @@ pub fn local_control(
         } else {
             flip
         };
+        // That roll is optimal for every alpha: a 1-D ascent in alpha is enough.
+        return polish_alpha(models, env, s, x, p, from);
     }
     polish_2d(models, env, s, x, p, from)
+}
+
+/// Monotone safeguarded Newton ascent of H in alpha at a fixed roll, projected on the alpha
+/// bounds, capped: the local search when the roll needs no refinement.
+fn polish_alpha(
+    models: &Models<'_>,
+    env: &Environment,
+    s: &OcpSettings,
+    x: &[f64; 7],
+    p: &[f64; 7],
+    start: ControlSolution,
+) -> Result<ControlSolution, Error> {
+    let (lo, hi) = (s.alpha_min, s.alpha_max);
+    let (mut a, r) = (start.alpha, start.roll);
+    let mut j = h_jet::<1>(models, env, s, x, p, a, r)?;
+    let max_da = 2.0 * PI / 180.0;
+    for _ in 0..s.alpha_refine_iterations {
+        let (g, hh) = (j.g[0], j.h[0][0]);
+        if (a <= lo + 1e-12 && g <= 0.0) || (a >= hi - 1e-12 && g >= 0.0) {
+            break;
+        }
+        let mut da = if hh < 0.0 {
+            -g / hh
+        } else {
+            // Not concave here: a short step uphill.
+            0.01 * g.signum()
+        };
+        if !da.is_finite() || da.abs() < STEP_TOL {
+            break;
+        }
+        da = da.clamp(-max_da, max_da);
+        let mut accepted = false;
+        for _ in 0..20 {
+            let at = (a + da).clamp(lo, hi);
+            let jt = h_jet::<1>(models, env, s, x, p, at, r)?;
+            if jt.v >= j.v {
+                accepted = true;
+                let small = (at - a).abs() < 1e-13;
+                a = at;
+                j = jt;
+                if small {
+                    return Ok(finish(a, r, &j, lo, hi));
+                }
+                break;
+            }
+            da *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    Ok(finish(a, r, &j, lo, hi))
 }
