@@ -207,6 +207,8 @@ fn best_on_branch(
 
 /// Newton steps in alpha and roll (rad) below this end the control refinement.
 const STEP_TOL: f64 = 1e-12;
+/// A concave Newton step below this (rad) is taken without a line search, as the last one.
+const NEWTON_TAKE: f64 = 1e-7;
 
 /// Joint ascent in (alpha, roll) from a branch's best point, for a regularized roll (with no
 /// roll regularization the branch roll is already optimal for every alpha). Monotone in H,
@@ -256,6 +258,15 @@ fn polish_2d(
         // Converged: a Newton step this small cannot raise H beyond rounding, and the line
         // search would only spend evaluations rejecting it.
         if da.abs() < STEP_TOL && dr.abs() < STEP_TOL {
+            break;
+        }
+        let newton = !(on_lo || on_hi) && hm[0][0] < 0.0 && det > 0.0;
+        if newton && da.abs() < NEWTON_TAKE && dr.abs() < NEWTON_TAKE {
+            // Quadratic convergence: take the last step without a line search (see
+            // `polish_alpha`).
+            a = (a + da).clamp(lo, hi);
+            r = wrap(r + dr);
+            j = h_jet::<2>(models, env, s, x, p, a, r)?;
             break;
         }
         let big = (da.abs() / max_da).max(dr.abs() / 0.5);
@@ -384,6 +395,13 @@ fn polish_alpha(
             0.01 * g.signum()
         };
         if !da.is_finite() || da.abs() < STEP_TOL {
+            break;
+        }
+        if hh < 0.0 && da.abs() < NEWTON_TAKE {
+            // Quadratic convergence: this step leaves an error of order da^2; H changes by
+            // less than its rounding, so a line search could not judge it.
+            a = (a + da).clamp(lo, hi);
+            j = h_jet::<1>(models, env, s, x, p, a, r)?;
             break;
         }
         da = da.clamp(-max_da, max_da);
