@@ -16,7 +16,9 @@
 use crate::plan::CAP;
 use ghv_core::bvp::{BvpSettings, BvpStatus};
 use ghv_core::dynamics::{Environment, Models};
-use ghv_core::ocp::solve::{default_bvp_settings, AscentWorkspace, ContinuationSettings, Node};
+use ghv_core::ocp::solve::{
+    default_bvp_settings, warm_bvp_settings, AscentWorkspace, ContinuationSettings, Node,
+};
 use ghv_core::ocp::{
     local_control, optimal_control, split, Ascent, ControlSearch, ControlSolution, OcpSettings,
     Target, I_TF,
@@ -521,7 +523,8 @@ impl Guidance {
             ]
         };
         let budget = self.cfg.max_iterations;
-        let mut newton = default_bvp_settings();
+        // Chord iterations: the first Jacobian's factorization reused while the residual falls.
+        let mut newton = warm_bvp_settings();
         for (i, &(search, free_i, cap)) in attempts.iter().enumerate() {
             newton.max_iterations = cap.min(budget.saturating_sub(total));
             if newton.max_iterations == 0 {
