@@ -79,10 +79,11 @@ fn parse(args: &[String], simulate: bool) -> Result<Opts, String> {
             "--csv" => o.csv = Some(it.next().ok_or("--csv needs a file name")?.clone()),
             "--open-loop" if simulate => o.sim.open_loop = true,
             "--tail" if simulate => {
-                o.sim.tail = it
-                    .next()
-                    .and_then(|s| ghv_guidance::sim::TailMode::parse(s))
-                    .ok_or("--tail needs time, speed or track")?
+                o.sim.tail = Some(
+                    it.next()
+                        .and_then(|s| ghv_guidance::sim::TailMode::parse(s))
+                        .ok_or("--tail needs time, speed or track")?,
+                )
             }
             s if s.starts_with('-') => return Err(format!("unknown option {s}")),
             s => {

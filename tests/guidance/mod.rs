@@ -75,7 +75,7 @@ fn closed() -> SimOptions {
 fn open() -> SimOptions {
     SimOptions {
         open_loop: true,
-        tail: TailMode::default(),
+        tail: Some(TailMode::default()),
     }
 }
 

@@ -184,6 +184,9 @@ pub struct GuidanceSpec {
     pub throttle_min: f64,
     /// Newton iterations one guidance cycle may spend over all its re-plan attempts.
     pub max_cycle_iterations: usize,
+    /// How the last plan is flown when no re-plan runs: "track" (default), "speed" or "time"
+    /// (the literal Sec. 7.2 rule; see `sim::TailMode`).
+    pub tail: crate::sim::TailMode,
 }
 
 impl Default for GuidanceSpec {
@@ -197,6 +200,7 @@ impl Default for GuidanceSpec {
             qbar_lookahead_s: 5.0,
             throttle_min: 0.1,
             max_cycle_iterations: crate::guidance::CYCLE_ITERATIONS,
+            tail: crate::sim::TailMode::Track,
         }
     }
 }
@@ -281,6 +285,27 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
+/// The dotted key (`table.key`) of the `key = value` line holding byte `pos` of `text`, or ""
+/// when that line is not one.
+fn key_at(text: &str, pos: usize) -> String {
+    let pos = pos.min(text.len());
+    let start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("");
+    let Some((k, _)) = line.split_once('=') else {
+        return String::new();
+    };
+    let table = text[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && l.ends_with(']'))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim());
+    match table {
+        Some(t) => format!("{t}.{}", k.trim()),
+        None => k.trim().to_string(),
+    }
+}
+
 fn bad(key: &str, message: impl Into<String>) -> ScenarioError {
     ScenarioError {
         key: key.into(),
@@ -310,9 +335,10 @@ impl Scenario {
     /// Parses and validates a TOML scenario.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
         let s: Scenario = toml::from_str(text).map_err(|e| {
-            let msg = e.message().to_string();
-            // toml names the unknown field in the message; keep its span-free text.
-            bad("", msg)
+            // toml names an unknown field in its message; for a bad value, name the key from
+            // the line the error points at (its `[table]` and the text before `=`).
+            let key = e.span().map(|r| key_at(text, r.start)).unwrap_or_default();
+            bad(&key, e.message().to_string())
         })?;
         s.validate()?;
         Ok(s)
@@ -453,6 +479,17 @@ mod tests {
         assert_eq!(e.key, "constraints.alpha_max_deg");
         let e = Scenario::from_toml("[bogus]\nx = 1\n").unwrap_err();
         assert!(e.to_string().contains("bogus"), "{e}");
+        // A value of the wrong type or an unknown choice: the key is named too.
+        let e = Scenario::from_toml("name = \"x\"\n[guidance]\nrate_hz = \"fast\"\n").unwrap_err();
+        assert_eq!(e.key, "guidance.rate_hz");
+        let e = Scenario::from_toml("[guidance]\ntail = \"sideways\"\n").unwrap_err();
+        assert_eq!(e.key, "guidance.tail");
+        let s = Scenario::from_toml("[guidance]\ntail = \"time\"\n").unwrap();
+        assert_eq!(s.guidance.tail, crate::sim::TailMode::Time);
+        assert_eq!(
+            Scenario::nominal().guidance.tail,
+            crate::sim::TailMode::Track
+        );
     }
 
     #[test]

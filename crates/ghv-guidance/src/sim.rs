@@ -191,7 +191,7 @@ impl Nominal {
 
 /// How the closed loop flies the last plan when it does not re-plan (the last
 /// `open_loop_last_s`, and after a failed re-plan).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TailMode {
     /// The plan's attitude interpolated in time (Sec. 7.2 as written).
@@ -223,8 +223,9 @@ impl TailMode {
 pub struct SimOptions {
     /// Fly the nominal plan's commands open loop (interpolated in time), no re-plans.
     pub open_loop: bool,
-    /// How the closed loop flies the last plan between re-plans.
-    pub tail: TailMode,
+    /// How the closed loop flies the last plan between re-plans; `None`: the scenario's
+    /// `[guidance] tail`.
+    pub tail: Option<TailMode>,
 }
 
 /// Natural frequency of the tail tracker (rad/s).
@@ -317,6 +318,7 @@ pub fn simulate_with(
     opts: &SimOptions,
 ) -> Result<SimResult, SimError> {
     let open_loop = opts.open_loop;
+    let tail = opts.tail.unwrap_or(sc.guidance.tail);
     let (params, scales) = scenario_params(sc)?;
     let tr = &sc.truth;
     let truth = ModelSet {
@@ -470,18 +472,17 @@ pub fn simulate_with(
             &guidance.plan.commands
         };
         // The tail tracker's alpha correction, evaluated at the step start and held.
-        let dalpha =
-            if !open_loop && decision == Decision::Interpolate && opts.tail == TailMode::Track {
-                let v = ghv_core::ad::v3::norm(&[y[3], y[4], y[5]]);
-                match commands.reference_at_speed(v) {
-                    Some(rf) => track_correction(&plan_models, &env, &y, &rf, last_phi)
-                        .map_err(|e| flight_err(t, e))?,
-                    None => 0.0,
-                }
-            } else {
-                0.0
-            };
-        let by_speed = !open_loop && opts.tail != TailMode::Time;
+        let dalpha = if !open_loop && decision == Decision::Interpolate && tail == TailMode::Track {
+            let v = ghv_core::ad::v3::norm(&[y[3], y[4], y[5]]);
+            match commands.reference_at_speed(v) {
+                Some(rf) => track_correction(&plan_models, &env, &y, &rf, last_phi)
+                    .map_err(|e| flight_err(t, e))?,
+                None => 0.0,
+            }
+        } else {
+            0.0
+        };
+        let by_speed = !open_loop && tail != TailMode::Time;
         let command = |ts: f64, s: &[f64; 9]| -> Attitude {
             match decision {
                 Decision::Hold(a) => a,
@@ -642,7 +643,7 @@ pub fn simulate_with(
             "closed_loop"
         }
         .into(),
-        tail: opts.tail,
+        tail,
         targets_met,
         final_time_s: t,
         final_weight_lb: scales.weight_lb(y[6]),

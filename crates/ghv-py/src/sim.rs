@@ -298,7 +298,8 @@ fn write_csv(r: &CoreSimResult, path: &std::path::Path) -> std::io::Result<()> {
 /// `scenario` is a `Scenario`, a TOML file path or TOML text (default: the nominal case). The
 /// nominal plan is solved first (with the guidance winds); then the closed loop re-plans every
 /// `1/guidance.rate_hz` s, or with `open_loop=True` the nominal commands are flown without
-/// re-plans. `tail` ("time", "speed" or "track", default "track") is how the closed loop flies
+/// re-plans. `tail` ("time", "speed" or "track"; default the scenario's `guidance.tail`, itself
+/// "track" by default) is how the closed loop flies
 /// the last plan in the last `guidance.open_loop_last_s` and after a failed re-plan. The GIL is
 /// released while it runs. Raises `ScenarioError` for a bad scenario, `ConvergenceError` when
 /// the nominal plan cannot be solved and `SimulationError` when the flight cannot be completed;
@@ -313,12 +314,12 @@ pub fn simulate(
 ) -> PyResult<SimResult> {
     let sc = Scenario::from_arg(scenario)?;
     let tail = match tail {
-        None => TailMode::default(),
-        Some(s) => TailMode::parse(s).ok_or_else(|| {
+        None => None,
+        Some(s) => Some(TailMode::parse(s).ok_or_else(|| {
             value_error(format!(
                 "tail must be \"time\", \"speed\" or \"track\", not {s:?}"
             ))
-        })?,
+        })?),
     };
     let opts = SimOptions { open_loop, tail };
     let run = py.detach(|| {
