@@ -1018,9 +1018,13 @@ fn g_alpha_bound_across_the_range() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Known gap (issue 4): 200,000 ft at 16,000 ft/s from 75,000 ft with the 8.5 deg alpha bound
-/// (beyond Tables 7.4 and 7.5; the unconstrained case converges): the continuation stalls on
-/// both grids. Not run by CI; kept to track the gap.
+/// Known gap (issue 4): 190,000 and 200,000 ft at 16,000 ft/s from 75,000 ft with the 8.5 deg
+/// alpha bound (beyond Tables 7.4 and 7.5; the unconstrained cases converge, and so do the
+/// bounded ones from 90,000 ft and to 180,000 ft from 75,000 ft). The bounded 75,000 ft family
+/// folds near 182,300 ft (a warm continuation from 180,000 ft stalls at 91 % of the step to
+/// 182,500 ft on M = 100 and 200), and the bounded 90,000 ft solutions continued down in
+/// initial altitude fold between 80,000 and 75,000 ft: the solution there, if any, is on
+/// another family. Not run by CI; kept to track the gap.
 #[test]
 #[ignore = "known gap, not run by CI: failing cold solves take about a minute"]
 fn gap_200kft_16k_alpha_bound_from_75kft() {
@@ -1028,7 +1032,7 @@ fn gap_200kft_16k_alpha_bound_from_75kft() {
         "75k/16k alpha<=8.5",
         75_000.0,
         16_000.0,
-        &[200_000.0],
+        &[190_000.0, 200_000.0],
         Some(8.5),
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
