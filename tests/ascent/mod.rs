@@ -992,7 +992,7 @@ fn g_table_7_4_range_75kft_16k() {
 /// g. The alpha bound of 8.5 deg across the range (75,000 and 90,000 ft starts): converges, the
 /// bound holds, and the constrained weight is no higher than the unconstrained one's.
 #[test]
-#[ignore = "eight cold solves (~2 min in release)"]
+#[ignore = "twelve cold solves (~20 s in release)"]
 fn g_alpha_bound_across_the_range() {
     let mut failures = Vec::new();
     for (h0, vf, hf) in [
@@ -1000,6 +1000,8 @@ fn g_alpha_bound_across_the_range() {
         (90_000.0, 16_000.0, 170_000.0),
         (75_000.0, 16_000.0, 130_000.0),
         (75_000.0, 16_000.0, 170_000.0),
+        (75_000.0, 16_000.0, 180_000.0),
+        (90_000.0, 16_000.0, 200_000.0),
     ] {
         let label = format!("{h0:.0}/{vf:.0}");
         let (free, f1) = series(&format!("{label} free"), h0, vf, &[hf], None);
