@@ -1,17 +1,5 @@
 use super::*;
-
-/// Asserts |got - want| <= rel_tol |want|, printing both and the relative difference.
-macro_rules! assert_close {
-    ($got:expr, $want:expr, $tol:expr, $($what:tt)+) => {{
-        let (got, want, tol): (f64, f64, f64) = ($got, $want, $tol);
-        let rel = (got - want).abs() / want.abs();
-        assert!(
-            rel <= tol,
-            "{}: got {got:e}, want {want:e}, rel diff {rel:e} > {tol:e}",
-            format_args!($($what)+)
-        );
-    }};
-}
+use ghv_testkit::assert_close;
 
 const KM_TO_FT: f64 = 1000.0 * FT_PER_M;
 
@@ -52,8 +40,8 @@ fn matches_published_us76_values() {
         let s = atm.sample(km * KM_TO_FT).unwrap();
         let rho_si = s.density / RHO_SI_TO_FT;
         let a_si = s.speed_of_sound / FT_PER_M;
-        assert_close!(rho_si, rho_ref, 2e-5, "density at {km} km");
-        assert_close!(a_si, a_ref, 2e-5, "speed of sound at {km} km");
+        assert_close!(rho_si, rho_ref, 2e-5, format!("density at {km} km"));
+        assert_close!(a_si, a_ref, 2e-5, format!("speed of sound at {km} km"));
         max_rho = max_rho.max((rho_si / rho_ref - 1.0).abs());
         max_a = max_a.max((a_si / a_ref - 1.0).abs());
     }
@@ -77,13 +65,23 @@ fn base_pressures_follow_from_constants() {
     for b in 0..N_LAYERS {
         let dh = LAYER_H[b + 1] - LAYER_H[b];
         let t_top = LAYER_T[b] + LAYER_L[b] * dh;
-        assert_close!(t_top, LAYER_T[b + 1], 1e-14, "layer {b} top temperature");
+        assert_close!(
+            t_top,
+            LAYER_T[b + 1],
+            1e-14,
+            format!("layer {b} top temperature")
+        );
         p *= if LAYER_L[b] == 0.0 {
             libm::exp(-K_HYDRO * dh / LAYER_T[b])
         } else {
             libm::pow(t_top / LAYER_T[b], -K_HYDRO / LAYER_L[b])
         };
-        assert_close!(p, LAYER_P[b + 1], 1e-13, "layer {} base pressure", b + 1);
+        assert_close!(
+            p,
+            LAYER_P[b + 1],
+            1e-13,
+            format!("layer {} base pressure", b + 1)
+        );
     }
 }
 
@@ -178,7 +176,7 @@ fn perturbations_scale_density_only() {
             b.density,
             factor * a.density,
             1e-14,
-            "perturbed density at {km} km"
+            format!("perturbed density at {km} km")
         );
         assert_eq!(b.speed_of_sound, a.speed_of_sound);
         assert_eq!(b.speed_of_sound_dh, a.speed_of_sound_dh);
@@ -201,9 +199,19 @@ fn continuous_across_layer_boundaries_and_top() {
             atm.sample(z_ft - 1e-7).unwrap(),
             atm.sample(z_ft + 1e-7).unwrap(),
         );
-        assert_close!(hi.density, lo.density, 1e-10, "density at H = {hb}");
-        assert_close!(hi.speed_of_sound, lo.speed_of_sound, 1e-10, "a at H = {hb}");
-        assert_close!(hi.pressure, lo.pressure, 1e-10, "p at H = {hb}");
+        assert_close!(
+            hi.density,
+            lo.density,
+            1e-10,
+            format!("density at H = {hb}")
+        );
+        assert_close!(
+            hi.speed_of_sound,
+            lo.speed_of_sound,
+            1e-10,
+            format!("a at H = {hb}")
+        );
+        assert_close!(hi.pressure, lo.pressure, 1e-10, format!("p at H = {hb}"));
     }
     // At the top (86 km) the extrapolation also continues the first derivatives.
     let (lo, hi) = (

@@ -7,24 +7,10 @@ use nalgebra::{SMatrix, SVector};
 
 use super::*;
 use crate::Error;
+use ghv_testkit::assert_within;
 
 type V<const N: usize> = SVector<f64, N>;
 type Mx<const N: usize> = SMatrix<f64, N, N>;
-
-macro_rules! assert_close {
-    ($got:expr, $want:expr, $tol:expr, $what:expr) => {{
-        let (g, w, t): (f64, f64, f64) = ($got, $want, $tol);
-        assert!(
-            (g - w).abs() <= t,
-            "{}: got {:e}, want {:e}, diff {:e} > tol {:e}",
-            $what,
-            g,
-            w,
-            g - w,
-            t
-        );
-    }};
-}
 
 /// Nodes on [t0, t1] from a closure.
 fn guess<const N: usize>(m: usize, t0: f64, t1: f64, g: impl Fn(f64) -> V<N>) -> Vec<V<N>> {
@@ -172,7 +158,7 @@ fn bratu_both_branches() {
         .solve(&mut Bratu { lambda: 1.0 }, 0.0, 1.0, &mut y, &set)
         .unwrap();
     assert!(rep.converged(), "{rep:?}");
-    assert_close!(
+    assert_within!(
         th_lo * (th_lo / 4.0).tanh(),
         0.54935,
         1e-5,
@@ -183,8 +169,8 @@ fn bratu_both_branches() {
         y[0][1],
         rep.iterations
     );
-    assert_close!(y[0][1], 0.54935, 1e-4, "Bratu lower y'(0)");
-    assert_close!(
+    assert_within!(y[0][1], 0.54935, 1e-4, "Bratu lower y'(0)");
+    assert_within!(
         y[0][1],
         th_lo * (th_lo / 4.0).tanh(),
         1e-6,
@@ -201,7 +187,7 @@ fn bratu_both_branches() {
         .solve(&mut Bratu { lambda: 1.0 }, 0.0, 1.0, &mut y, &set)
         .unwrap();
     assert!(rep.converged(), "{rep:?}");
-    assert_close!(
+    assert_within!(
         th_hi * (th_hi / 4.0).tanh(),
         10.8469,
         1e-4,
@@ -212,7 +198,7 @@ fn bratu_both_branches() {
         y[0][1],
         rep.iterations
     );
-    assert_close!(y[0][1], 10.8469, 1e-3, "Bratu upper y'(0)");
+    assert_within!(y[0][1], 10.8469, 1e-3, "Bratu upper y'(0)");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -276,8 +262,8 @@ fn troesch_lambda_5() {
         .unwrap();
     assert!(rep.converged(), "{rep:?}");
     std::println!("Troesch y'(0) = {:.10}, {rep:?}", y[0][1]);
-    assert_close!(y[0][1], 0.045750, 1e-5, "Troesch y'(0)");
-    assert_close!(y[0][1], 0.0457504614, 2e-6, "Troesch y'(0), more digits");
+    assert_within!(y[0][1], 0.045750, 1e-5, "Troesch y'(0)");
+    assert_within!(y[0][1], 0.0457504614, 2e-6, "Troesch y'(0), more digits");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -885,7 +871,7 @@ fn chord_iterations_reach_the_same_solution_with_fewer_jacobians() {
         assert!((y_full[k][0] - y_chord[k][0]).abs() < 1e-9);
     }
     let th = bratu_theta(1.0, 1.0);
-    assert_close!(
+    assert_within!(
         y_chord[0][1],
         th * (th / 4.0).tanh(),
         1e-5,
