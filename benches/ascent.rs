@@ -17,7 +17,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use ghv_core::atmosphere::Us76;
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Models};
 use ghv_core::ocp::{
-    cold_start, default_bvp_settings, solve_cold, warm_bvp_settings, AscentWorkspace,
+    cold_start, default_bvp_settings, solve_cold, warm_bvp_settings, AscentWorkspace, ColdProblem,
     ColdStartSettings, ControlSearch, OcpSettings, Params,
 };
 use ghv_core::units::Scales;
@@ -47,17 +47,12 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("ascent");
     g.sample_size(10).measurement_time(Duration::from_secs(30));
     let chain = |ws: &mut AscentWorkspace<{ M + 1 }>| {
-        let r = cold_start(
-            ws,
-            models,
-            scales,
-            &OcpSettings::default(),
-            &goal,
-            M,
-            &cs,
-            |_, _, _| {},
-        )
-        .expect("cold start");
+        let pb = ColdProblem {
+            base: OcpSettings::default(),
+            settings: cs,
+            ..ColdProblem::new(models, scales, goal, M)
+        };
+        let r = cold_start(ws, pb).expect("cold start");
         assert!(r.converged());
     };
     g.bench_function("cold_solve", |b| {
@@ -70,18 +65,13 @@ fn bench(c: &mut Criterion) {
     to75.altitude = 75_000.0 / ghv_core::units::R0_FT;
     g.bench_function("cold_solve_stored_seed_75kft", |b| {
         b.iter(|| {
-            let (r, _, _) = solve_cold(
-                &mut ws,
-                models,
-                scales,
-                &OcpSettings::default(),
-                &to75,
-                M,
-                M,
-                &cs,
-                |_, _, _| {},
-            )
-            .expect("cold solve");
+            let pb = ColdProblem {
+                base: OcpSettings::default(),
+                m_max: M,
+                settings: cs,
+                ..ColdProblem::new(models, scales, to75, M)
+            };
+            let (r, _, _) = solve_cold(&mut ws, pb).expect("cold solve");
             assert!(r.converged());
             black_box(ws.nodes[M][6])
         })

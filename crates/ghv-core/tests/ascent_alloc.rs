@@ -6,7 +6,7 @@ use ghv_core::atmosphere::Us76;
 use ghv_core::bvp::BvpStatus;
 use ghv_core::dynamics::Models;
 use ghv_core::ocp::{
-    cold_start, default_bvp_settings, seed_flight, AscentWorkspace, ColdStartSettings,
+    cold_start, default_bvp_settings, seed_flight, AscentWorkspace, ColdProblem, ColdStartSettings,
     ContinuationSettings, OcpSettings, Params,
 };
 use ghv_core::units::{Scales, R0_FT};
@@ -109,16 +109,12 @@ fn whole_cold_start_allocates_nothing() {
     let mut ws = AscentWorkspace::<101>::new_boxed();
     let cs = ColdStartSettings::default();
     let (r, n) = counted(|| {
-        cold_start(
-            &mut ws,
-            models,
-            scales,
-            &OcpSettings::default(),
-            &goal,
-            100,
-            &cs,
-            |_, _, _| {},
-        )
+        let pb = ColdProblem {
+            base: OcpSettings::default(),
+            settings: cs,
+            ..ColdProblem::new(models, scales, goal, 100)
+        };
+        cold_start(&mut ws, pb)
     });
     let r = r.unwrap();
     assert_eq!(n, 0, "allocations during the cold start");

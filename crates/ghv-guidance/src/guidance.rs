@@ -38,7 +38,7 @@ use ghv_core::bvp::{BvpSettings, BvpStatus};
 use ghv_core::dynamics::{state_derivative, Control, Environment, Models};
 use ghv_core::frames;
 use ghv_core::ocp::{
-    default_bvp_settings, solve_cold, warm_bvp_settings, Ascent, AscentWorkspace,
+    default_bvp_settings, solve_cold, warm_bvp_settings, Ascent, AscentWorkspace, ColdProblem,
     ColdStartSettings, ContinuationSettings, ControlSearch, ControlSolution, OcpSettings, Params,
     Target, I_TF, NY,
 };
@@ -478,21 +478,15 @@ impl Guidance {
         match nominal {
             None => {
                 // As `ghv solve` does (`Planner::solve`): the same settings, the same path.
-                let (r, _, _) = solve_cold(
-                    &mut self.ws,
-                    self.models.models(),
-                    scales,
-                    &OcpSettings::for_models(&self.models.models()),
-                    params,
-                    self.cfg.nodes,
-                    self.cfg.max_intervals(),
-                    &ColdStartSettings {
+                let pb = ColdProblem {
+                    m_max: self.cfg.max_intervals(),
+                    settings: ColdStartSettings {
                         continuation: ContinuationSettings::default(),
                         ..ColdStartSettings::default()
                     },
-                    |_, _, _| {},
-                )
-                .map_err(InitError::Model)?;
+                    ..ColdProblem::new(self.models.models(), scales, *params, self.cfg.nodes)
+                };
+                let (r, _, _) = solve_cold(&mut self.ws, pb).map_err(InitError::Model)?;
                 if !r.converged() {
                     return Err(InitError::NotConverged {
                         status: r.last.status,

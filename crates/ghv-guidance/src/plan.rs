@@ -9,7 +9,8 @@ use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
     cold_start, goal_eps_roll, optimal_control, solve_cold, split, AscentWorkspace, ColdPath,
-    ColdStartReport, ColdStartSettings, ContinuationSettings, OcpSettings, Params, I_TF,
+    ColdProblem, ColdStage, ColdStartReport, ColdStartSettings, ContinuationSettings, OcpSettings,
+    Params, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -271,24 +272,21 @@ impl Planner {
                 };
                 let models = self.models.models();
                 let verbose = self.verbose;
-                let (r, path, sym) = solve_cold(
-                    &mut self.ws,
-                    models,
-                    scales,
-                    &base,
-                    &goal,
-                    m,
-                    sc.solver.max_intervals(),
-                    &cs,
-                    |link, s, r| {
-                        if verbose {
-                            eprintln!(
-                                "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                                r.status, r.iterations, r.residual
-                            );
-                        }
-                    },
-                )?;
+                let pb = ColdProblem {
+                    base,
+                    m_max: sc.solver.max_intervals(),
+                    settings: cs,
+                    ..ColdProblem::new(models, scales, goal, m)
+                }
+                .with_log(|link: ColdStage, s: f64, r: &BvpReport| {
+                    if verbose {
+                        eprintln!(
+                            "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                            r.status, r.iterations, r.residual
+                        );
+                    }
+                });
+                let (r, path, sym) = solve_cold(&mut self.ws, pb)?;
                 if !r.converged() {
                     return Err(PlanError::from(&r));
                 }
@@ -468,16 +466,7 @@ pub fn regenerate_seed_source() -> Result<String, PlanError> {
     let goal = seed_params();
     let m = ghv_core::ocp::SEED_CHAIN_INTERVALS;
     let mut ws = AscentWorkspace::<CAP>::new_boxed();
-    let r = cold_start(
-        &mut ws,
-        models,
-        scales,
-        &OcpSettings::for_models(&models),
-        &goal,
-        m,
-        &ColdStartSettings::default(),
-        |_, _, _| {},
-    )?;
+    let r = cold_start(&mut ws, ColdProblem::new(models, scales, goal, m))?;
     if !r.converged() {
         return Err(PlanError::from(&r));
     }

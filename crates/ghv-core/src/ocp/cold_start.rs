@@ -64,6 +64,119 @@ impl core::fmt::Display for ColdStartLink {
     }
 }
 
+/// A stage of a cold solve, as its log reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColdStage {
+    /// Continuation from a stored atlas entry (its index) to the goal, all parameters at once.
+    FromAtlas(usize),
+    /// Continuation from the stored solution to the goal, all parameters at once.
+    FromStoredSeed,
+    /// Continuation from the stored solution, one parameter group at a time.
+    StagedFromStoredSeed,
+    /// A link of the chain from nothing.
+    Chain(ColdStartLink),
+}
+
+impl ColdStage {
+    /// The stage's name in logs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ColdStage::FromAtlas(_) => "from atlas entry",
+            ColdStage::FromStoredSeed => "from stored seed",
+            ColdStage::StagedFromStoredSeed => "staged from stored seed",
+            ColdStage::Chain(link) => link.name(),
+        }
+    }
+}
+
+impl core::fmt::Display for ColdStage {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// A log that records nothing (the log type of [`ColdProblem::new`]).
+pub type NoLog = fn(ColdStage, f64, &BvpReport);
+
+fn no_log(_: ColdStage, _: f64, _: &BvpReport) {}
+
+/// Everything a cold solve ([`cold_start`], [`super::solve_cold`]) needs besides the workspace:
+/// the models, the scales, the base settings, the goal, the grid (and the finest grid a cold
+/// solve may refine to), the cold-start settings and a log of every Newton solve.
+#[derive(Clone, Copy)]
+pub struct ColdProblem<'a, L> {
+    /// The planning models.
+    pub models: Models<'a>,
+    /// The nondimensional scales.
+    pub scales: crate::units::Scales,
+    /// Base settings of every ascent problem (the alpha bounds and regularization come from
+    /// the parameters).
+    pub base: OcpSettings,
+    /// The scenario to solve.
+    pub goal: Params,
+    /// Grid intervals M.
+    pub m: usize,
+    /// The finest grid the stored-seed paths may refine to (unused by [`cold_start`]).
+    pub m_max: usize,
+    /// Seed, regularization, step control and total budget.
+    pub settings: ColdStartSettings,
+    /// Called after every Newton solve with the stage, the homotopy parameter and the report.
+    pub log: L,
+}
+
+impl<'a> ColdProblem<'a, NoLog> {
+    /// `goal` on `m` intervals with the models' base settings, refinement up to `2 m`, the
+    /// default cold-start settings and no log.
+    pub fn new(models: Models<'a>, scales: crate::units::Scales, goal: Params, m: usize) -> Self {
+        Self {
+            models,
+            scales,
+            base: OcpSettings::for_models(&models),
+            goal,
+            m,
+            m_max: 2 * m,
+            settings: ColdStartSettings::default(),
+            log: no_log,
+        }
+    }
+}
+
+impl<'a, L> ColdProblem<'a, L>
+where
+    L: FnMut(ColdStage, f64, &BvpReport),
+{
+    /// The same problem with another log.
+    pub fn with_log<L2>(self, log: L2) -> ColdProblem<'a, L2>
+    where
+        L2: FnMut(ColdStage, f64, &BvpReport),
+    {
+        ColdProblem {
+            models: self.models,
+            scales: self.scales,
+            base: self.base,
+            goal: self.goal,
+            m: self.m,
+            m_max: self.m_max,
+            settings: self.settings,
+            log,
+        }
+    }
+
+    /// The same problem logging through this one's log (for a sub-solve).
+    pub fn reborrow(&mut self) -> ColdProblem<'a, &mut L> {
+        ColdProblem {
+            models: self.models,
+            scales: self.scales,
+            base: self.base,
+            goal: self.goal,
+            m: self.m,
+            m_max: self.m_max,
+            settings: self.settings,
+            log: &mut self.log,
+        }
+    }
+}
+
 /// How a cold start ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColdStartStatus {
@@ -235,20 +348,24 @@ pub fn seed_flight<const CAP: usize>(
 /// (it picks the roll branch); the initial state moved to the goal's; the roll regularization
 /// removed; the alpha bounds narrowed to the goal's. Each link is the same mechanism:
 /// [`AscentWorkspace::continuation`] on a linear blend of [`Params`].
-#[allow(clippy::too_many_arguments)]
 pub fn cold_start<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
-    models: Models<'_>,
-    scales: crate::units::Scales,
-    base: &OcpSettings,
-    goal: &Params,
-    m: usize,
-    settings: &ColdStartSettings,
-    mut log: L,
+    pb: ColdProblem<'_, L>,
 ) -> Result<ColdStartReport, Error>
 where
-    L: FnMut(ColdStartLink, f64, &BvpReport),
+    L: FnMut(ColdStage, f64, &BvpReport),
 {
+    let ColdProblem {
+        models,
+        scales,
+        base,
+        goal,
+        m,
+        settings,
+        mut log,
+        ..
+    } = pb;
+    let (goal, settings, base) = (&goal, &settings, &base);
     settings.validate()?;
     let cs = &settings.continuation;
     let mut rep = ColdStartReport {
@@ -278,7 +395,7 @@ where
     )?;
     rep.newton_iterations += seed.iterations;
     rep.last = seed;
-    log(ColdStartLink::Seed, 1.0, &seed);
+    log(ColdStage::Chain(ColdStartLink::Seed), 1.0, &seed);
     if !seed.converged() {
         return Ok(rep);
     }
@@ -351,7 +468,7 @@ where
                 Params::blend(&a, &b, s).ascent(models, scales, &bs)
             },
             &cs,
-            |s, r, _| log(link, s, r),
+            |s, r, _| log(ColdStage::Chain(link), s, r),
         )?;
         rep.steps += c.steps;
         rep.newton_iterations += c.newton_iterations;

@@ -53,7 +53,8 @@ use crate::Error;
 use nalgebra::SVector;
 
 pub use cold_start::{
-    cold_start, seed_flight, ColdStartLink, ColdStartReport, ColdStartSettings, ColdStartStatus,
+    cold_start, seed_flight, ColdProblem, ColdStage, ColdStartLink, ColdStartReport,
+    ColdStartSettings, ColdStartStatus, NoLog,
 };
 pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus};
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
@@ -62,7 +63,7 @@ pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
 pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
 pub use stored_seed::{
-    cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdStage, ColdSymmetry,
+    cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,
     SEED_CHAIN_INTERVALS,
 };
 pub use workspace::AscentWorkspace;

@@ -2,14 +2,14 @@
 //! goal, with the whole chain of [`cold_start`] as the fallback.
 
 use super::cold_start::{
-    cold_start, ColdStartLink, ColdStartReport, ColdStartSettings, ColdStartStatus,
+    cold_start, ColdProblem, ColdStage, ColdStartLink, ColdStartReport, ColdStartSettings,
+    ColdStartStatus,
 };
 use super::continuation::{ContinuationSettings, ContinuationStatus};
 use super::control::{wrap, ControlSolution};
 use super::params::{goal_eps_roll, Params};
 use super::seed::{seed_params, SEED_CONTROLS, SEED_INTERVALS, SEED_NODES};
 use super::workspace::AscentWorkspace;
-use super::OcpSettings;
 use crate::bvp::{BvpReport, BvpStatus};
 use crate::dynamics::Models;
 use crate::wind::{Wind, WindSample};
@@ -25,34 +25,6 @@ pub enum ColdPath {
     StoredSeed,
     /// The whole chain from nothing ([`cold_start`]).
     Chain,
-}
-
-/// A stage of a cold solve, as its log reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ColdStage {
-    /// Continuation from the stored solution to the goal, all parameters at once.
-    FromStoredSeed,
-    /// Continuation from the stored solution, one parameter group at a time.
-    StagedFromStoredSeed,
-    /// A link of the chain from nothing.
-    Chain(ColdStartLink),
-}
-
-impl ColdStage {
-    /// The stage's name in logs.
-    pub const fn name(self) -> &'static str {
-        match self {
-            ColdStage::FromStoredSeed => "from stored seed",
-            ColdStage::StagedFromStoredSeed => "staged from stored seed",
-            ColdStage::Chain(link) => link.name(),
-        }
-    }
-}
-
-impl core::fmt::Display for ColdStage {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.pad(self.name())
-    }
 }
 
 /// Loads the stored nominal solution ([`super::seed`]) into the workspace on `m` intervals.
@@ -193,47 +165,28 @@ pub fn cold_symmetry(goal: &Params) -> ColdSymmetry {
 /// A reflection through a plane containing the polar axis (or a half-turn about an
 /// equatorial axis) reverses omega, so it maps onto a problem on an Earth spinning the other
 /// way: not a symmetry of a rotating-Earth problem, not used.
-#[allow(clippy::too_many_arguments)]
 pub fn solve_cold<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
-    models: Models<'_>,
-    scales: crate::units::Scales,
-    base: &OcpSettings,
-    goal: &Params,
-    m: usize,
-    m_max: usize,
-    settings: &ColdStartSettings,
-    log: L,
+    mut pb: ColdProblem<'_, L>,
 ) -> Result<(ColdStartReport, ColdPath, ColdSymmetry), Error>
 where
     L: FnMut(ColdStage, f64, &BvpReport),
 {
-    let sym = cold_symmetry(goal);
+    let sym = cold_symmetry(&pb.goal);
     if sym.is_identity() {
-        let (r, path) = solve_cold_image(ws, models, scales, base, goal, m, m_max, settings, log)?;
+        let (r, path) = solve_cold_image(ws, pb)?;
         return Ok((r, path, sym));
     }
-    let flipped = NorthFlipped(models.wind);
-    let image_models = if sym.mirrored {
-        Models {
+    let flipped = NorthFlipped(pb.models.wind);
+    let mut image = pb.reborrow();
+    if sym.mirrored {
+        image.models = Models {
             wind: &flipped,
-            ..models
-        }
-    } else {
-        models
-    };
-    let image = sym.apply(goal);
-    let (r, path) = solve_cold_image(
-        ws,
-        image_models,
-        scales,
-        base,
-        &image,
-        m,
-        m_max,
-        settings,
-        log,
-    )?;
+            ..image.models
+        };
+    }
+    image.goal = sym.apply(&image.goal);
+    let (r, path) = solve_cold_image(ws, image)?;
     sym.map_back(ws);
     Ok((r, path, sym))
 }
@@ -253,21 +206,25 @@ where
 /// 16,000 ft/s: M = 100 stalls near 199,600 ft, M = 200 converges). A stalled coarse solution
 /// resampled to the fine grid is no good start there (tried), so each rung starts from the
 /// stored solution.
-#[allow(clippy::too_many_arguments)]
 pub fn solve_cold_image<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
-    models: Models<'_>,
-    scales: crate::units::Scales,
-    base: &OcpSettings,
-    goal: &Params,
-    m: usize,
-    m_max: usize,
-    settings: &ColdStartSettings,
-    mut log: L,
+    mut pb: ColdProblem<'_, L>,
 ) -> Result<(ColdStartReport, ColdPath), Error>
 where
     L: FnMut(ColdStage, f64, &BvpReport),
 {
+    let ColdProblem {
+        models,
+        scales,
+        base,
+        goal,
+        m,
+        m_max,
+        settings,
+        ..
+    } = pb;
+    let (base, goal, settings) = (&base, &goal, &settings);
+    let log = &mut pb.log;
     settings.validate()?;
     let cs = &settings.continuation;
     let from = seed_params();
@@ -384,9 +341,9 @@ where
         max_newton_iterations: left,
         ..*settings
     };
-    let mut r = cold_start(ws, models, scales, base, goal, m, &chain, |link, s, r| {
-        log(ColdStage::Chain(link), s, r)
-    })?;
+    let mut sub = pb.reborrow();
+    sub.settings = chain;
+    let mut r = cold_start(ws, sub)?;
     r.newton_iterations += iterations;
     Ok((r, ColdPath::Chain))
 }

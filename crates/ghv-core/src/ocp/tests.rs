@@ -302,7 +302,7 @@ fn alpha_bounds_are_a_clamp_and_bad_settings_are_errors() {
 #[ignore = "runs the whole cold-start chain: about 6 s in release"]
 fn stored_seed_is_what_the_chain_produces() {
     use super::seed::{seed_params, SEED_CONTROLS, SEED_INTERVALS, SEED_NODES};
-    use super::{cold_start, AscentWorkspace, ColdStartSettings};
+    use super::{cold_start, AscentWorkspace, ColdProblem};
     let fx = Fixture::new();
     let (atm, aero, eng) = (&fx.atm, &fx.aero, &fx.eng);
     let calm = WindTable::default();
@@ -313,17 +313,16 @@ fn stored_seed_is_what_the_chain_produces() {
         wind: &calm,
     };
     let mut ws = AscentWorkspace::<101>::new_boxed();
-    let r = cold_start(
-        &mut ws,
-        models,
-        Scales::new(280_000.0),
-        &OcpSettings::default(),
-        &seed_params(),
-        SEED_INTERVALS,
-        &ColdStartSettings::default(),
-        |_, _, _| {},
-    )
-    .unwrap();
+    let pb = ColdProblem {
+        base: OcpSettings::default(),
+        ..ColdProblem::new(
+            models,
+            Scales::new(280_000.0),
+            seed_params(),
+            SEED_INTERVALS,
+        )
+    };
+    let r = cold_start(&mut ws, pb).unwrap();
     assert!(r.converged(), "{r:?}");
     let mut worst: f64 = 0.0;
     for k in 0..=SEED_INTERVALS {
@@ -397,18 +396,13 @@ fn cold_solve_total_budget_is_a_hard_cap() {
         ..Default::default()
     };
     let mut ws = AscentWorkspace::<201>::new_boxed();
-    let (r, _, _) = solve_cold(
-        &mut ws,
-        models,
-        scales,
-        &OcpSettings::default(),
-        &goal,
-        50,
-        100,
-        &settings,
-        |_, _, _| {},
-    )
-    .unwrap();
+    let pb = super::ColdProblem {
+        base: OcpSettings::default(),
+        m_max: 100,
+        settings,
+        ..super::ColdProblem::new(models, scales, goal, 50)
+    };
+    let (r, _, _) = solve_cold(&mut ws, pb).unwrap();
     assert!(!r.converged(), "{r:?}");
     assert!(r.newton_iterations <= 25, "{r:?}");
     assert!(
