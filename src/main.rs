@@ -5,6 +5,7 @@
 //! ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop] [--tail time|speed|track]
 //! ghv campaign SPEC.toml [--runs N] [--seed S] [--threads T] [--out DIR] [--rerun ID] [--json]
 //! ghv regenerate-seed FILE
+//! ghv atlas build [--out FILE]
 //! ghv help [COMMAND] | ghv COMMAND --help | ghv --version
 //! ```
 //! Exit codes of `solve`: 0 converged, 1 the solve failed (reason on stderr) or the CSV file could
@@ -28,6 +29,7 @@ enum Cmd {
     Simulate,
     Campaign,
     RegenerateSeed,
+    Atlas,
 }
 
 impl Cmd {
@@ -37,6 +39,7 @@ impl Cmd {
             "simulate" => Some(Cmd::Simulate),
             "campaign" => Some(Cmd::Campaign),
             "regenerate-seed" => Some(Cmd::RegenerateSeed),
+            "atlas" => Some(Cmd::Atlas),
             _ => None,
         }
     }
@@ -52,15 +55,17 @@ impl Cmd {
                 "ghv campaign SPEC.toml [--runs N] [--seed S] [--threads T] [--out DIR] [--rerun ID] [--json]"
             }
             Cmd::RegenerateSeed => "ghv regenerate-seed FILE",
+            Cmd::Atlas => "ghv atlas build [--out FILE]",
         }
     }
 }
 
-const ALL: [Cmd; 4] = [
+const ALL: [Cmd; 5] = [
     Cmd::Solve,
     Cmd::Simulate,
     Cmd::Campaign,
     Cmd::RegenerateSeed,
+    Cmd::Atlas,
 ];
 
 /// The short usage printed with a usage error.
@@ -93,6 +98,7 @@ fn help(cmd: Option<Cmd>) -> String {
                  simulate         fly the scenario's ascent in the truth simulation, re-planning at 1 Hz\n  \
                  campaign         fly many seeded dispersed runs of a scenario: success rate and its bound\n  \
                  regenerate-seed  recompute the stored nominal solution by the cold-start chain\n  \
+                 atlas build      recompute the solution atlas that cold solves continue from\n  \
                  help [COMMAND]   print this help, or one command's (as COMMAND --help, -h)\n\n\
                  Interface units are in the key names: ft, ft/s, lb, s, deg, psf.",
                 env!("CARGO_PKG_VERSION"),
@@ -122,6 +128,13 @@ fn help(cmd: Option<Cmd>) -> String {
                      Rust source of crates/ghv-core/src/ocp/seed_data.rs (the stored solution that cold\n\
                      solves continue from) to FILE."
                 }
+                Cmd::Atlas => {
+                    "Rebuilds the solution atlas (deterministic, one thread, minutes): seeded draws over\n\
+                     the envelope, each continued from its nearest stored solution, the hard ones kept\n\
+                     as entries with their parents. Writes the Rust source of\n\
+                     crates/ghv-core/src/ocp/atlas_data.rs to FILE (without --out, to stdout); one\n\
+                     progress line per draw on stderr."
+                }
             };
             let _ = writeln!(w, "usage: {}\n\n{what}", c.usage());
         }
@@ -139,7 +152,10 @@ fn help(cmd: Option<Cmd>) -> String {
         );
         let _ = w.write_str(options_help(*c));
     }
-    if cmds.iter().any(|c| *c != Cmd::RegenerateSeed) {
+    if cmds
+        .iter()
+        .any(|c| !matches!(c, Cmd::RegenerateSeed | Cmd::Atlas))
+    {
         let _ = w.write_str(&scenario_help(
             cmds.contains(&Cmd::Simulate) || cmds.contains(&Cmd::Campaign),
         ));
@@ -190,6 +206,11 @@ fn options_help(c: Cmd) -> &'static str {
         ),
         Cmd::RegenerateSeed => concat!(
             "  FILE            the Rust source file to write\n",
+            "  -h, --help      print this help\n",
+        ),
+        Cmd::Atlas => concat!(
+            "  build           the one subcommand: rebuild the atlas\n",
+            "  --out FILE      the Rust source file to write (default: stdout)\n",
             "  -h, --help      print this help\n",
         ),
     }
@@ -377,6 +398,12 @@ fn exit_help(c: Cmd, named: bool) -> &'static str {
             "  2  usage\n",
         ),
         (Cmd::RegenerateSeed, true) => "  regenerate-seed: 0 written, 1 the chain failed or FILE could not be written, 2 usage\n",
+        (Cmd::Atlas, false) => concat!(
+            "  0  written\n",
+            "  1  a solve failed or FILE could not be written\n",
+            "  2  usage\n",
+        ),
+        (Cmd::Atlas, true) => "  atlas: 0 written, 1 a solve failed or FILE could not be written, 2 usage\n",
     }
 }
 
@@ -397,6 +424,7 @@ fn main() -> ExitCode {
                 Cmd::Simulate => simulate(&opts),
                 Cmd::Campaign => campaign(&opts),
                 Cmd::RegenerateSeed => regenerate_seed(&opts),
+                Cmd::Atlas => atlas(&opts),
             },
             Err(e) => {
                 eprintln!(
@@ -455,6 +483,52 @@ fn regenerate_seed(opts: &Opts) -> ExitCode {
     }
 }
 
+/// `ghv atlas build [--out FILE]`: rebuild the solution atlas.
+fn atlas(opts: &Opts) -> ExitCode {
+    if opts.file.as_deref() != Some("build") {
+        eprintln!(
+            "ghv: atlas needs the subcommand build\nusage: {}",
+            Cmd::Atlas.usage()
+        );
+        return ExitCode::from(2);
+    }
+    use ghv_guidance::atlas::{atlas_source, build_atlas, ATLAS_BUILD_DRAWS, ATLAS_BUILD_SEED};
+    let t0 = std::time::Instant::now();
+    let built = build_atlas(ATLAS_BUILD_SEED, ATLAS_BUILD_DRAWS, &mut |line| {
+        eprintln!("[{:7.1} s] {line}", t0.elapsed().as_secs_f64())
+    });
+    let entries = match built {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("ghv: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let bytes: usize = entries
+        .iter()
+        .map(|e| 4 * (e.nodes.len() * ghv_core::ocp::NY + 2 * e.controls.len()))
+        .sum();
+    eprintln!(
+        "{} entries, {bytes} bytes of f32 data, built in {:.1} s",
+        entries.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let src = atlas_source(&entries);
+    match &opts.out {
+        Some(path) => match std::fs::write(path, src) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("ghv: cannot write {path}: {e}");
+                ExitCode::from(1)
+            }
+        },
+        None => {
+            print!("{src}");
+            ExitCode::SUCCESS
+        }
+    }
+}
+
 struct Opts {
     /// The positional argument: the scenario file (`regenerate-seed`: the output file).
     file: Option<String>,
@@ -504,6 +578,9 @@ fn parse(args: &[String], cmd: Cmd) -> Result<Opts, String> {
             "--rerun" if campaign => o.rerun = Some(whole("--rerun", it.next())?),
             "--out" if campaign => {
                 o.out = Some(it.next().ok_or("--out needs a directory")?.clone())
+            }
+            "--out" if cmd == Cmd::Atlas => {
+                o.out = Some(it.next().ok_or("--out needs a file name")?.clone())
             }
             "--verbose" | "-v" if solve => o.verbose = true,
             "--csv" if solve || simulate => {

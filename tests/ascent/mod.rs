@@ -23,7 +23,7 @@ use std::process::Command;
 
 /// Interpolation of the node control histories.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Interp {
+pub(crate) enum Interp {
     /// Piecewise linear in time.
     Linear,
     /// Cubic Hermite with Catmull-Rom (central-difference) slopes, one-sided at the ends.
@@ -63,20 +63,20 @@ fn sample(v: &[f64], tau: f64, how: Interp) -> f64 {
 
 /// Terminal figures of a re-integrated trajectory (interface units).
 #[derive(Clone, Copy, Debug)]
-struct Terminal {
-    altitude_ft: f64,
-    speed_ft_s: f64,
-    flight_path_deg: f64,
-    inclination_deg: f64,
-    weight_lb: f64,
+pub(crate) struct Terminal {
+    pub(crate) altitude_ft: f64,
+    pub(crate) speed_ft_s: f64,
+    pub(crate) flight_path_deg: f64,
+    pub(crate) inclination_deg: f64,
+    pub(crate) weight_lb: f64,
 }
 
 /// A solved trajectory's initial state, environment and node controls, re-flown by RK4.
-struct Replay {
+pub(crate) struct Replay {
     models: ModelSet,
     env: Environment,
     x0: [f64; 7],
-    tf_s: f64,
+    pub(crate) tf_s: f64,
     /// Node angle of attack (rad).
     alpha: Vec<f64>,
     /// Node roll about the relative velocity (rad), unwrapped to be continuous.
@@ -86,7 +86,7 @@ struct Replay {
 }
 
 impl Replay {
-    fn new(sol: &Solution, step_s: f64) -> Self {
+    pub(crate) fn new(sol: &Solution, step_s: f64) -> Self {
         let p = sol.params.expect("solution parameters");
         let w0 = sol.histories["weight_lb"][0];
         let env = Environment {
@@ -126,7 +126,11 @@ impl Replay {
 
     /// Flies the control `ctl(tau) -> (alpha, roll)` (rad, tau = t / tf in [0, 1]) for `tf_s`
     /// seconds at throttle 2 with `self.steps` RK4 steps.
-    fn fly(&self, tf_s: f64, ctl: &dyn Fn(f64) -> (f64, f64)) -> Result<Terminal, ghv_core::Error> {
+    pub(crate) fn fly(
+        &self,
+        tf_s: f64,
+        ctl: &dyn Fn(f64) -> (f64, f64),
+    ) -> Result<Terminal, ghv_core::Error> {
         let models = self.models.models();
         let env = self.env;
         let tf = env.scales.time(tf_s);
@@ -152,13 +156,13 @@ impl Replay {
     }
 
     /// The node controls, interpolated.
-    fn control(&self, tau: f64, how: Interp) -> (f64, f64) {
+    pub(crate) fn control(&self, tau: f64, how: Interp) -> (f64, f64) {
         (sample(&self.alpha, tau, how), sample(&self.roll, tau, how))
     }
 }
 
 /// Terminal errors (ft, ft/s, deg, deg) of `t` against the scenario's target.
-fn terminal_errors(sc: &Scenario, t: &Terminal) -> [f64; 4] {
+pub(crate) fn terminal_errors(sc: &Scenario, t: &Terminal) -> [f64; 4] {
     [
         t.altitude_ft - sc.target.altitude_ft,
         t.speed_ft_s - sc.target.speed_ft_s,
@@ -825,7 +829,7 @@ fn e_grid_convergence_second_order() {
 /// Re-targets a control family to the four terminal conditions by Newton's method with
 /// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
 /// alpha slope over tau, roll offset) (rad). Returns the converged terminal state and z.
-fn retarget(
+pub(crate) fn retarget(
     rp: &Replay,
     sc: &Scenario,
     bump: &dyn Fn(f64) -> f64,

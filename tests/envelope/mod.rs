@@ -1,60 +1,17 @@
 //! The cold-start envelope (issue 11): seeded random scenarios over the issue's ranges, each
-//! cold-solved from the scenario alone. `gap_envelope_cold_start` is `#[ignore]`d and named
-//! `gap_` so `.ci/run` skips it (it measures a gap, it does not gate): run it with
-//! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`.
+//! cold-solved from the scenario alone and checked as an optimum, and the shipped atlas
+//! re-derived from its parents. Both are `#[ignore]`d (minutes in release) and run by
+//! `.ci/run`: `cargo test --release --test integration envelope -- --ignored --nocapture`.
 
-use ghv_guidance::{Planner, Scenario};
+use crate::ascent::{retarget, terminal_errors, Interp, Replay};
+use crate::common::assert_targets_met;
+use ghv_guidance::atlas::{envelope_scenarios, rederive_atlas, ATLAS_BUILD_SEED};
+use ghv_guidance::{Planner, Scenario, Solution};
 
-/// SplitMix64 (Steele, Lea, Flood 2014): a small seeded generator, so the draws are the same on
-/// every machine without a dependency.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [a, b).
-    fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        a + (b - a) * u
-    }
-}
-
-/// `n` scenarios over the issue-11 envelope: latitude -40..55 deg, any longitude, inclination
-/// |lat| + 2 .. min(|lat| + 50, 100) deg, initial 60,000-100,000 ft, 5,000-6,500 ft/s inertial,
-/// 250,000-300,000 lb, flight path 0; targets 120,000-200,000 ft, 12,000-17,000 ft/s, flight
-/// path 0; a quarter with alpha_max 7.5-10 deg. The launch heading is the ascending azimuth.
-pub fn envelope_scenarios(seed: u64, n: usize) -> Vec<Scenario> {
-    let mut g = SplitMix64(seed);
-    (0..n)
-        .map(|k| {
-            let mut sc = Scenario::nominal();
-            let lat = g.uniform(-40.0, 55.0);
-            let lon = g.uniform(-180.0, 180.0);
-            let inc = g.uniform(lat.abs() + 2.0, (lat.abs() + 50.0).min(100.0));
-            sc.initial.latitude_deg = lat;
-            sc.initial.longitude_deg = lon;
-            sc.initial.altitude_ft = g.uniform(60_000.0, 100_000.0);
-            sc.initial.speed_ft_s = g.uniform(5_000.0, 6_500.0);
-            sc.initial.weight_lb = g.uniform(250_000.0, 300_000.0);
-            sc.initial.flight_path_deg = 0.0;
-            sc.target.altitude_ft = g.uniform(120_000.0, 200_000.0);
-            sc.target.speed_ft_s = g.uniform(12_000.0, 17_000.0);
-            sc.target.inclination_deg = inc;
-            sc.target.flight_path_deg = 0.0;
-            let bounded = g.uniform(0.0, 1.0) < 0.25;
-            let amax = g.uniform(7.5, 10.0);
-            sc.constraints.alpha_max_deg = bounded.then_some(amax);
-            sc.name = Some(format!("envelope #{k}"));
-            sc
-        })
-        .collect()
-}
+/// Seed of the test's draws: not the atlas build's ([`ATLAS_BUILD_SEED`]).
+const ENVELOPE_SEED: u64 = 0x11_2026;
+/// Draws of the test.
+const ENVELOPE_DRAWS: usize = 40;
 
 /// Quantile `q` of sorted `v` (nearest rank).
 fn quantile(v: &[f64], q: f64) -> f64 {
@@ -65,22 +22,100 @@ fn quantile(v: &[f64], q: f64) -> f64 {
     v[i]
 }
 
+/// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
+/// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight of its controls (10 ms,
+/// linear) within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg; the re-targeted controls with a bump of
+/// +/-0.1 deg on tau in [0.15, 0.45] end no heavier than the re-targeted unperturbed ones (as
+/// `f_optimality_against_retargeted_perturbations`, on 50 ms RK4 steps). The failures.
+fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
+    let name = sc.name.clone().unwrap_or_default();
+    let mut bad = Vec::new();
+    if let Err(e) = std::panic::catch_unwind(|| assert_targets_met(sc, s)) {
+        let msg = e
+            .downcast_ref::<String>()
+            .cloned()
+            .unwrap_or_else(|| "targets not met".into());
+        bad.push(format!("{name}: {msg}"));
+    }
+    if let Some(amax) = sc.constraints.alpha_max_deg {
+        if s.max_alpha_deg > amax + 1e-6 {
+            bad.push(format!(
+                "{name}: alpha {:.4} deg above the bound {amax:.4}",
+                s.max_alpha_deg
+            ));
+        }
+    }
+    let rp = Replay::new(s, 0.01);
+    match rp.fly(rp.tf_s, &|tau| rp.control(tau, Interp::Linear)) {
+        Ok(t) => {
+            let e = terminal_errors(sc, &t);
+            let tol = [100.0, 5.0, 0.05, 0.01];
+            if (0..4).any(|i| e[i].abs() > tol[i]) {
+                bad.push(format!("{name}: RK4 re-flight misses the target by {e:?}"));
+            }
+        }
+        Err(e) => bad.push(format!("{name}: RK4 re-flight failed: {e}")),
+    }
+    let rp = Replay::new(s, 0.05);
+    let none = |_: f64| 0.0;
+    let (base, zb) = match retarget(&rp, sc, &none, [rp.tf_s, 0.0, 0.0, 0.0]) {
+        Ok((t, z, _)) => (t, z),
+        Err(e) => {
+            bad.push(format!("{name}: the optimum does not re-target: {e}"));
+            return bad;
+        }
+    };
+    let (t0, t1, amp) = (0.15, 0.45, 0.1f64.to_radians());
+    for sign in [1.0, -1.0] {
+        let bump = move |tau: f64| {
+            if tau <= t0 || tau >= t1 {
+                0.0
+            } else {
+                let x = std::f64::consts::PI * (tau - t0) / (t1 - t0);
+                sign * amp * x.sin().powi(2)
+            }
+        };
+        match retarget(&rp, sc, &bump, zb) {
+            Ok((t, _, _)) if t.weight_lb >= base.weight_lb => bad.push(format!(
+                "{name}: bump {sign:+} ends at {:.4} lb >= optimum {:.4} lb",
+                t.weight_lb, base.weight_lb
+            )),
+            Ok(_) => {}
+            Err(e) => bad.push(format!("{name}: bump {sign:+} does not re-target: {e}")),
+        }
+    }
+    bad
+}
+
+/// Issue 11, Validation: 40 seeded draws over exactly the issue's ranges (a quarter with
+/// alpha_max 7.5-10 deg; the atlas was built from other draws) each converge from a cold
+/// start and are an optimum ([`check_optimum`]). Prints each solve (entry used, Newton
+/// iterations, wall time) and the distributions.
 #[test]
-#[ignore = "40 cold solves over the envelope (minutes in release); a measurement, not a gate"]
-fn gap_envelope_cold_start() {
-    let scenarios = envelope_scenarios(11, 40);
+#[ignore = "40 cold solves over the envelope with their optimality checks (minutes in release)"]
+fn envelope_cold_start_every_scenario() {
+    assert_ne!(ENVELOPE_SEED, ATLAS_BUILD_SEED);
+    let scenarios = envelope_scenarios(ENVELOPE_SEED, ENVELOPE_DRAWS);
+    assert_eq!(
+        scenarios
+            .iter()
+            .filter(|s| s.constraints.alpha_max_deg.is_some())
+            .count(),
+        ENVELOPE_DRAWS / 4
+    );
     let mut planner = Planner::new();
-    let mut ok = 0;
-    let (mut t_all, mut t_ok, mut its_ok) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut t_all, mut its_all) = (Vec::new(), Vec::new());
+    let mut failures = Vec::new();
+    let mut solved = Vec::new();
     eprintln!(
         "{:>3} {:>6} {:>7} {:>5} {:>7} {:>6} {:>7} {:>7} {:>6} {:>5} | {:>4} {:>6} {:>8} {:>9}  start / reason",
-        "#", "lat", "lon", "inc", "h0", "v0", "w0", "hf", "vf", "amax", "conv", "its", "time s", "W lb"
+        "#", "lat", "lon", "inc", "h0", "v0", "w0", "hf", "vf", "amax", "conv", "its", "time ms", "W lb"
     );
     for (k, sc) in scenarios.iter().enumerate() {
         let t0 = std::time::Instant::now();
         let r = planner.solve(sc, None);
-        let dt = t0.elapsed().as_secs_f64();
-        t_all.push(dt);
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        t_all.push(ms);
         let (i, t) = (&sc.initial, &sc.target);
         let head = format!(
             "{k:>3} {:>6.1} {:>7.1} {:>5.1} {:>7.0} {:>6.0} {:>7.0} {:>7.0} {:>6.0} {:>5}",
@@ -98,39 +133,69 @@ fn gap_envelope_cold_start() {
         );
         match r {
             Ok(s) => {
-                ok += 1;
-                t_ok.push(dt);
-                its_ok.push(s.newton_iterations as f64);
+                its_all.push(s.newton_iterations as f64);
                 eprintln!(
-                    "{head} | {:>4} {:>6} {dt:>8.2} {:>9.1}  {}",
+                    "{head} | {:>4} {:>6} {ms:>8.0} {:>9.1}  {}",
                     "yes", s.newton_iterations, s.final_weight_lb, s.start
                 );
+                solved.push((sc, s));
             }
             Err(e) => {
-                let its = match &e {
-                    ghv_guidance::PlanError::NotConverged { iterations, .. } => *iterations,
-                    _ => 0,
-                };
-                eprintln!("{head} | {:>4} {its:>6} {dt:>8.2} {:>9}  {e}", "no", "-");
+                eprintln!("{head} | {:>4} {:>6} {ms:>8.0} {:>9}  {e}", "no", "-", "-");
+                failures.push(format!("{}: not converged: {e}", k));
             }
         }
     }
-    for v in [&mut t_all, &mut t_ok, &mut its_ok] {
+    let ok = solved.len();
+    for v in [&mut t_all, &mut its_all] {
         v.sort_by(f64::total_cmp);
     }
     eprintln!("converged {ok} of {}", scenarios.len());
     for (name, v) in [
-        ("time, all (s)", &t_all),
-        ("time, converged (s)", &t_ok),
-        ("Newton its, converged", &its_ok),
+        ("cold solve wall time, all (ms)", &t_all),
+        ("Newton iterations, converged", &its_all),
     ] {
         eprintln!(
-            "{name}: median {:.2}, p90 {:.2}, max {:.2}",
+            "{name}: median {:.0}, p90 {:.0}, max {:.0}",
             quantile(v, 0.5),
             quantile(v, 0.9),
             quantile(v, 1.0)
         );
     }
+    for (sc, s) in &solved {
+        failures.extend(check_optimum(sc, s));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The shipped atlas is what `ghv atlas build` produces: every entry, continued from its
+/// parent's stored data the way the build reached it, converges to the stored nodes within
+/// 1e-6 (each component relative to max(1, |value|); the data are f32, ~6e-8 relative).
+#[test]
+#[ignore = "re-derives every atlas entry (a few minutes in release)"]
+fn atlas_entries_rederive_from_their_parents() {
+    let atlas = ghv_core::ocp::atlas::ATLAS;
+    let r = rederive_atlas(atlas).expect("re-derivation");
+    let mut bad = Vec::new();
+    for (k, (ok, worst)) in r.iter().enumerate() {
+        if !ok || *worst > 1e-6 {
+            bad.push(format!(
+                "atlas:{k} (parent {:?}): converged {ok}, worst difference {worst:e}",
+                atlas[k].parent
+            ));
+        }
+    }
+    let worst = r.iter().map(|x| x.1).fold(0.0, f64::max);
+    eprintln!(
+        "{} entries re-derived, worst difference {worst:e}, {} bytes",
+        r.len(),
+        ghv_core::ocp::atlas::atlas_bytes()
+    );
+    assert!(
+        bad.is_empty(),
+        "{}\nrun ghv atlas build --out crates/ghv-core/src/ocp/atlas_data.rs",
+        bad.join("\n")
+    );
 }
 
 /// The nominal case at another longitude is the same problem rotated about the polar axis

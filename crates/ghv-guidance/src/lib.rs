@@ -12,6 +12,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 #[cfg(feature = "std")]
+pub mod atlas;
+#[cfg(feature = "std")]
 pub mod campaign;
 pub mod config;
 #[cfg(feature = "std")]

@@ -291,8 +291,9 @@ impl Planner {
                     return Err(PlanError::from(&r));
                 }
                 let from = match path {
-                    ColdPath::StoredSeed => "from the stored nominal solution",
-                    ColdPath::Chain => "full continuation chain",
+                    ColdPath::StoredSeed => "from the stored nominal solution".to_string(),
+                    ColdPath::Chain => "full continuation chain".to_string(),
+                    ColdPath::Atlas(k) => format!("atlas:{k}"),
                 };
                 // The exact symmetry the solve went through (`solve_cold`), if any.
                 let start = match (sym.rotation != 0.0, sym.mirrored) {

@@ -250,6 +250,11 @@ pub struct ColdStartSettings {
     /// 4,000, is about twice the most any envelope scenario that converged took (1,923, issue
     /// 11); each iteration costs ~10-20 ms at M = 100, so the cap is ~1 min of work.
     pub max_newton_iterations: usize,
+    /// Atlas entries a cold solve tries, nearest first, before the stored seed's paths
+    /// (at most [`super::MAX_ATLAS_TRIES`]; 0: the atlas is not used).
+    pub atlas_tries: usize,
+    /// Cap on Newton iterations of each atlas try (within the whole budget).
+    pub atlas_newton_iterations: usize,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -265,6 +270,8 @@ impl Default for ColdStartSettings {
             hold_eps_roll: 0.05,
             refine_reached: 0.9,
             max_newton_iterations: 4_000,
+            atlas_tries: 3,
+            atlas_newton_iterations: 200,
             continuation: ContinuationSettings::default(),
         }
     }
@@ -293,6 +300,11 @@ impl ColdStartSettings {
         if self.max_newton_iterations == 0 {
             return Err(Error::Invalid {
                 what: "cold start max_newton_iterations must be at least 1",
+            });
+        }
+        if self.atlas_tries > super::MAX_ATLAS_TRIES || self.atlas_newton_iterations == 0 {
+            return Err(Error::Invalid {
+                what: "cold start atlas_tries must be at most MAX_ATLAS_TRIES (8) and atlas_newton_iterations at least 1",
             });
         }
         self.continuation.validate()

@@ -30,10 +30,13 @@
 //! - `cold_start.rs`: the chain of continuations from nothing (`ColdStartLink`,
 //!   `ColdStartSettings`, `ColdStartStatus`);
 //! - [`seed`]: the stored nominal solution; `stored_seed.rs`: cold solves from it (`solve_cold`);
+//! - [`atlas`]: the stored solution atlas and continuation from its entries (used by
+//!   `solve_cold` first);
 //! - `secant.rs`: the dissertation's secant iteration on the final time.
 //!
 //! Every public item is re-exported here: `ghv_core::ocp::AscentWorkspace` and so on.
 
+pub mod atlas;
 pub mod control;
 pub mod guess;
 pub mod seed;
@@ -64,7 +67,7 @@ pub use secant::{SecantReport, SecantStatus};
 pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
 pub use stored_seed::{
     cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,
-    SEED_CHAIN_INTERVALS,
+    MAX_ATLAS_TRIES, SEED_CHAIN_INTERVALS,
 };
 pub use workspace::AscentWorkspace;
 

@@ -1,6 +1,9 @@
 //! Cold solves from the stored nominal solution ([`super::seed`]): continuation from it to the
 //! goal, with the whole chain of [`cold_start`] as the fallback.
 
+use super::atlas::{
+    continue_from_entry, nearest_entries, AtlasEntry, AtlasMap, ATLAS, ATLAS_WEIGHT_LB,
+};
 use super::cold_start::{
     cold_start, ColdProblem, ColdStage, ColdStartLink, ColdStartReport, ColdStartSettings,
     ColdStartStatus,
@@ -15,6 +18,9 @@ use crate::dynamics::Models;
 use crate::wind::{Wind, WindSample};
 use crate::Error;
 
+/// Most atlas entries a cold solve tries ([`ColdStartSettings::atlas_tries`] is capped here).
+pub const MAX_ATLAS_TRIES: usize = 8;
+
 /// Grid of the stored seed solution.
 pub const SEED_CHAIN_INTERVALS: usize = 100;
 
@@ -25,6 +31,8 @@ pub enum ColdPath {
     StoredSeed,
     /// The whole chain from nothing ([`cold_start`]).
     Chain,
+    /// Continuation from this entry of the atlas ([`super::atlas`]).
+    Atlas(usize),
 }
 
 /// Loads the stored nominal solution ([`super::seed`]) into the workspace on `m` intervals.
@@ -172,23 +180,116 @@ pub fn solve_cold<const CAP: usize, L>(
 where
     L: FnMut(ColdStage, f64, &BvpReport),
 {
+    pb.settings.validate()?;
+    let atlas_its = match solve_from_atlas(ws, &mut pb, ATLAS)? {
+        Ok(done) => return Ok(done),
+        Err(its) => its,
+    };
+    let mut pb = pb;
+    pb.settings.max_newton_iterations = pb.settings.max_newton_iterations.saturating_sub(atlas_its);
     let sym = cold_symmetry(&pb.goal);
-    if sym.is_identity() {
-        let (r, path) = solve_cold_image(ws, pb)?;
-        return Ok((r, path, sym));
-    }
-    let flipped = NorthFlipped(pb.models.wind);
-    let mut image = pb.reborrow();
-    if sym.mirrored {
-        image.models = Models {
-            wind: &flipped,
-            ..image.models
-        };
-    }
-    image.goal = sym.apply(&image.goal);
-    let (r, path) = solve_cold_image(ws, image)?;
-    sym.map_back(ws);
+    let (mut r, path) = if pb.settings.max_newton_iterations == 0 {
+        (budget_spent(0), ColdPath::Chain)
+    } else if sym.is_identity() {
+        solve_cold_image(ws, pb.reborrow())?
+    } else {
+        let flipped = NorthFlipped(pb.models.wind);
+        let mut image = pb.reborrow();
+        if sym.mirrored {
+            image.models = Models {
+                wind: &flipped,
+                ..image.models
+            };
+        }
+        image.goal = sym.apply(&image.goal);
+        let out = solve_cold_image(ws, image)?;
+        sym.map_back(ws);
+        out
+    };
+    r.newton_iterations += atlas_its;
     Ok((r, path, sym))
+}
+
+/// The atlas part of [`solve_cold`]: the goal mapped into the atlas frame ([`AtlasMap`]),
+/// continued from the nearest entries that are nearer than the stored seed (at most
+/// [`ColdStartSettings::atlas_tries`], each within
+/// [`ColdStartSettings::atlas_newton_iterations`] and the whole budget); the solution mapped
+/// back. `Err(iterations)` when none converged (or the atlas does not apply: 0).
+#[allow(clippy::type_complexity)]
+fn solve_from_atlas<const CAP: usize, L>(
+    ws: &mut AscentWorkspace<CAP>,
+    pb: &mut ColdProblem<'_, L>,
+    atlas: &[AtlasEntry<'_>],
+) -> Result<Result<(ColdStartReport, ColdPath, ColdSymmetry), usize>, Error>
+where
+    L: FnMut(ColdStage, f64, &BvpReport),
+{
+    let Some(map) = AtlasMap::of(&pb.goal, pb.scales) else {
+        return Ok(Err(0));
+    };
+    if atlas.is_empty() || pb.settings.atlas_tries == 0 {
+        return Ok(Err(0));
+    }
+    let image_goal = map.apply(&pb.goal);
+    let (cand, n) = nearest_entries::<MAX_ATLAS_TRIES>(atlas, &image_goal);
+    let flipped = NorthFlipped(pb.models.wind);
+    let mut iterations = 0;
+    for &(k, _) in cand[..n].iter().take(pb.settings.atlas_tries) {
+        // The stored seed is nearer than the rest: today's path from it.
+        let Some(k) = k else { break };
+        let left = pb.settings.max_newton_iterations.saturating_sub(iterations);
+        if left == 0 {
+            break;
+        }
+        let cap = left.min(pb.settings.atlas_newton_iterations);
+        let mut sub = pb.reborrow();
+        if map.symmetry.mirrored {
+            sub.models = Models {
+                wind: &flipped,
+                ..sub.models
+            };
+        }
+        sub.goal = image_goal;
+        sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
+        let e = &atlas[k];
+        let att = continue_from_entry(
+            ws,
+            &mut sub,
+            Some(e),
+            &e.params,
+            ColdStage::FromAtlas(k),
+            cap,
+        )?;
+        iterations += att.newton_iterations;
+        if att.converged {
+            map.map_back(ws);
+            let r = ColdStartReport {
+                status: ColdStartStatus::Converged,
+                links_done: ColdStartLink::ALL.len(),
+                reached: 1.0,
+                steps: att.steps,
+                newton_iterations: iterations,
+                last: att.last,
+            };
+            return Ok(Ok((r, ColdPath::Atlas(k), map.symmetry)));
+        }
+    }
+    Ok(Err(iterations))
+}
+
+/// The report of a cold solve whose budget ran out before the chain.
+fn budget_spent(iterations: usize) -> ColdStartReport {
+    ColdStartReport {
+        status: ColdStartStatus::Failed(
+            ColdStartLink::Seed,
+            Some(ContinuationStatus::IterationBudget),
+        ),
+        links_done: 0,
+        reached: 0.0,
+        steps: 0,
+        newton_iterations: iterations,
+        last: BvpReport::new(BvpStatus::MaxIterations),
+    }
 }
 
 /// Solves `goal` as it is (no symmetry map; [`solve_cold`] is the entry point) with no previous
@@ -322,20 +423,7 @@ where
     // The chain gets what the stored-seed paths left of the budget.
     let left = settings.max_newton_iterations.saturating_sub(iterations);
     if left == 0 {
-        return Ok((
-            ColdStartReport {
-                status: ColdStartStatus::Failed(
-                    ColdStartLink::Seed,
-                    Some(ContinuationStatus::IterationBudget),
-                ),
-                links_done: 0,
-                reached: 0.0,
-                steps: 0,
-                newton_iterations: iterations,
-                last: BvpReport::new(BvpStatus::MaxIterations),
-            },
-            ColdPath::Chain,
-        ));
+        return Ok((budget_spent(iterations), ColdPath::Chain));
     }
     let chain = ColdStartSettings {
         max_newton_iterations: left,

@@ -694,6 +694,7 @@ fn cold_start_stages_have_their_names() {
         "staged from stored seed"
     );
     assert_eq!(ColdStage::Chain(ColdStartLink::Target).name(), "target");
+    assert_eq!(ColdStage::FromAtlas(3).name(), "from atlas entry");
     assert_eq!(ContinuationStatus::StepTooSmall.name(), "step too small");
     let r = ColdStartReport {
         status: ColdStartStatus::Failed(
@@ -708,4 +709,76 @@ fn cold_start_stages_have_their_names() {
     };
     assert!(!r.converged());
     assert_eq!(r.failed_link(), Some(ColdStartLink::Regularization));
+}
+
+/// The change of mass unit of the atlas frame is exact (`atlas` module, `# Frame`): the stored
+/// seed (280,000 lb units) rescaled to 250,000 lb units (m, Pr, Pv, nu times 280/250) solves
+/// the same problem posed in those units (initial mass 280/250): its residual there is the
+/// stored data's own in 280,000 lb units (within a factor 2, both ~3e-11).
+#[test]
+fn atlas_mass_unit_change_is_exact() {
+    use super::atlas::{scale_mass_unit, AtlasMap, ATLAS_WEIGHT_LB};
+    use super::seed::seed_params;
+    let fx = Fixture::new();
+    let calm = WindTable::default();
+    let models = Models {
+        wind: &calm,
+        ..fx.models()
+    };
+    let scales = Scales::new(250_000.0);
+    let mut goal = seed_params();
+    let c = ATLAS_WEIGHT_LB / 250_000.0;
+    goal.mass = c;
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    load_seed(&mut ws, 100).unwrap();
+    scale_mass_unit(&mut ws, c);
+    let a = goal
+        .ascent(models, scales, &OcpSettings::for_models(&models))
+        .unwrap();
+    let r = ws.solve(&a, &default_bvp_settings()).unwrap();
+    // The same seed in its own units: the stored data's own residual (~3e-11).
+    load_seed(&mut ws, 100).unwrap();
+    let a0 = seed_params()
+        .ascent(
+            models,
+            Scales::new(ATLAS_WEIGHT_LB),
+            &OcpSettings::for_models(&models),
+        )
+        .unwrap();
+    let r0 = ws.solve(&a0, &default_bvp_settings()).unwrap();
+    let (e, e0) = (r.residual_history[0], r0.residual_history[0]);
+    assert!(
+        r.converged() && e < 2.0 * e0 && e < 1e-10,
+        "{e:e} vs {e0:e}: {r:?}"
+    );
+    // The map of a goal posed in 250,000 lb units: its mass in atlas units, no rotation at the
+    // seed's longitude, no mirror heading north-east; a regularized goal is not mapped.
+    let mut g = seed_params();
+    let map = AtlasMap::of(&g, scales).unwrap();
+    assert_eq!(map.apply(&g).mass, 250_000.0 / ATLAS_WEIGHT_LB);
+    assert!(map.symmetry.is_identity());
+    g.heading = core::f64::consts::PI - g.heading;
+    assert!(AtlasMap::of(&g, scales).unwrap().symmetry.mirrored);
+    g.eps_alpha = 1.0;
+    assert!(AtlasMap::of(&g, scales).is_none());
+}
+
+/// The atlas's candidates come nearest first, the stored seed among them (`None`), and the
+/// scaled distance is a metric on the coordinates (zero to itself, symmetric).
+#[test]
+fn atlas_candidates_are_sorted_by_distance() {
+    use super::atlas::{atlas_distance, nearest_entries, ATLAS};
+    use super::seed::seed_params;
+    let s = seed_params();
+    assert_eq!(atlas_distance(&s, &s), 0.0);
+    let mut far = s;
+    far.target.radius += 40_000.0 / R0_FT;
+    assert!((atlas_distance(&s, &far) - 0.5).abs() < 1e-12);
+    assert_eq!(atlas_distance(&s, &far), atlas_distance(&far, &s));
+    let (c, n) = nearest_entries::<4>(ATLAS, &s);
+    assert_eq!(c[0], (None, 0.0), "the seed itself is nearest");
+    assert_eq!(n, (ATLAS.len() + 1).min(4));
+    for w in c[..n].windows(2) {
+        assert!(w[0].1 <= w[1].1, "{c:?}");
+    }
 }
