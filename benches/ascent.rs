@@ -8,7 +8,9 @@
 //!   with the plan's first command), the plan resampled onto the remaining time and re-solved,
 //!   local control search, free final time inside Newton, chord iterations after the first
 //!   Jacobian (`warm_resolve_full_newton`: a fresh Jacobian every iteration);
-//! - `ascent/warm_resolve_secant`: the same with the dissertation's secant iteration on H(tf).
+//! - `ascent/warm_resolve_secant`: the same with the dissertation's secant iteration on H(tf);
+//! - `ascent/cold_envelope`: four cold solves (`Planner::solve`, the atlas first) of the first
+//!   draws of the envelope test (issue 11), one after another.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -133,6 +135,21 @@ fn bench(c: &mut Criterion) {
                 .expect("solve");
             assert!(r.converged());
             black_box(work.nodes[M][6])
+        })
+    });
+    // A fixed handful of the envelope test's draws (issue 11; seed 0x11_2026, the first four),
+    // each cold-solved by the planner from the scenario alone (atlas first), M = 100.
+    let envelope: Vec<_> = ghv_guidance::atlas::envelope_scenarios(0x11_2026, 4);
+    let mut planner = ghv_guidance::Planner::new();
+    g.sample_size(10).measurement_time(Duration::from_secs(30));
+    g.bench_function("cold_envelope", |b| {
+        b.iter(|| {
+            let mut w = 0.0;
+            for sc in &envelope {
+                let s = planner.solve(sc, None).expect("envelope cold solve");
+                w += s.final_weight_lb;
+            }
+            black_box(w)
         })
     });
     g.finish();
