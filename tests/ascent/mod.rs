@@ -576,7 +576,7 @@ fn d_planar_rk4_reflight_converges_at_second_order() {
 
 /// Table 7.1 (3-D, rotating Earth, no wind; to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg):
 /// initial altitude (ft), final time (s), final weight (lb).
-const TABLE_7_1: [(f64, f64, f64); 9] = [
+pub(crate) const TABLE_7_1: [(f64, f64, f64); 9] = [
     (55_000.0, 101.3, 233_138.0),
     (60_000.0, 129.3, 233_744.0),
     (65_000.0, 144.4, 234_113.0),
@@ -1083,7 +1083,7 @@ fn trends(label: &str, ok: &[(f64, Solution)], time_sign: f64, weight_sign: f64)
 }
 
 /// The final altitudes of Tables 7.2 and 7.3 (Table 7.4 stops at 190,000 ft).
-const HF_TABLE: [f64; 8] = [
+pub(crate) const HF_TABLE: [f64; 8] = [
     130_000.0, 140_000.0, 150_000.0, 160_000.0, 170_000.0, 180_000.0, 190_000.0, 200_000.0,
 ];
 

@@ -164,7 +164,8 @@ pub struct Solution {
     pub newton_iterations: usize,
     /// Continuation steps taken.
     pub continuation_steps: usize,
-    /// How the solve started: "warm", or "cold (...)" saying the path and the exact symmetry
+    /// How the solve started: "warm", or "cold (...)" saying the path ("atlas:K": continued from
+    /// entry K of the solution atlas, `ghv_core::ocp::atlas`) and the exact symmetry
     /// (rotation about the polar axis, hemisphere mirror) it went through.
     pub start: String,
     /// Wall time of the solve (ms).
