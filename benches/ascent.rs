@@ -8,7 +8,9 @@
 //!   with the plan's first command), the plan resampled onto the remaining time and re-solved,
 //!   local control search, free final time inside Newton, chord iterations after the first
 //!   Jacobian (`warm_resolve_full_newton`: a fresh Jacobian every iteration);
-//! - `ascent/warm_resolve_secant`: the same with the dissertation's secant iteration on H(tf).
+//! - `ascent/warm_resolve_secant`: the same with the dissertation's secant iteration on H(tf);
+//! - `ascent/cold_envelope`: four cold solves (`Planner::solve`, the atlas first) of the first
+//!   draws of the envelope test (issue 11), one after another.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -17,7 +19,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use ghv_core::atmosphere::Us76;
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Models};
 use ghv_core::ocp::{
-    cold_start, default_bvp_settings, solve_cold, warm_bvp_settings, AscentWorkspace,
+    cold_start, default_bvp_settings, solve_cold, warm_bvp_settings, AscentWorkspace, ColdProblem,
     ColdStartSettings, ControlSearch, OcpSettings, Params,
 };
 use ghv_core::units::Scales;
@@ -47,17 +49,12 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("ascent");
     g.sample_size(10).measurement_time(Duration::from_secs(30));
     let chain = |ws: &mut AscentWorkspace<{ M + 1 }>| {
-        let r = cold_start(
-            ws,
-            models,
-            scales,
-            &OcpSettings::default(),
-            &goal,
-            M,
-            &cs,
-            |_, _, _| {},
-        )
-        .expect("cold start");
+        let pb = ColdProblem {
+            base: OcpSettings::default(),
+            settings: cs,
+            ..ColdProblem::new(models, scales, goal, M)
+        };
+        let r = cold_start(ws, pb).expect("cold start");
         assert!(r.converged());
     };
     g.bench_function("cold_solve", |b| {
@@ -70,18 +67,13 @@ fn bench(c: &mut Criterion) {
     to75.altitude = 75_000.0 / ghv_core::units::R0_FT;
     g.bench_function("cold_solve_stored_seed_75kft", |b| {
         b.iter(|| {
-            let (r, _, _) = solve_cold(
-                &mut ws,
-                models,
-                scales,
-                &OcpSettings::default(),
-                &to75,
-                M,
-                M,
-                &cs,
-                |_, _, _| {},
-            )
-            .expect("cold solve");
+            let pb = ColdProblem {
+                base: OcpSettings::default(),
+                m_max: M,
+                settings: cs,
+                ..ColdProblem::new(models, scales, to75, M)
+            };
+            let (r, _, _) = solve_cold(&mut ws, pb).expect("cold solve");
             assert!(r.converged());
             black_box(ws.nodes[M][6])
         })
@@ -143,6 +135,21 @@ fn bench(c: &mut Criterion) {
                 .expect("solve");
             assert!(r.converged());
             black_box(work.nodes[M][6])
+        })
+    });
+    // A fixed handful of the envelope test's draws (issue 11; seed 0x11_2026, the first four),
+    // each cold-solved by the planner from the scenario alone (atlas first), M = 100.
+    let envelope: Vec<_> = ghv_guidance::atlas::envelope_scenarios(0x11_2026, 4);
+    let mut planner = ghv_guidance::Planner::new();
+    g.sample_size(10).measurement_time(Duration::from_secs(30));
+    g.bench_function("cold_envelope", |b| {
+        b.iter(|| {
+            let mut w = 0.0;
+            for sc in &envelope {
+                let s = planner.solve(sc, None).expect("envelope cold solve");
+                w += s.final_weight_lb;
+            }
+            black_box(w)
         })
     });
     g.finish();

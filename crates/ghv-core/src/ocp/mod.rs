@@ -30,10 +30,13 @@
 //! - `cold_start.rs`: the chain of continuations from nothing (`ColdStartLink`,
 //!   `ColdStartSettings`, `ColdStartStatus`);
 //! - [`seed`]: the stored nominal solution; `stored_seed.rs`: cold solves from it (`solve_cold`);
+//! - [`atlas`]: the stored solution atlas and continuation from its entries (used by
+//!   `solve_cold` first);
 //! - `secant.rs`: the dissertation's secant iteration on the final time.
 //!
 //! Every public item is re-exported here: `ghv_core::ocp::AscentWorkspace` and so on.
 
+pub mod atlas;
 pub mod control;
 pub mod guess;
 pub mod seed;
@@ -53,7 +56,8 @@ use crate::Error;
 use nalgebra::SVector;
 
 pub use cold_start::{
-    cold_start, seed_flight, ColdStartLink, ColdStartReport, ColdStartSettings, ColdStartStatus,
+    cold_start, seed_flight, ColdProblem, ColdStage, ColdStartLink, ColdStartReport,
+    ColdStartSettings, ColdStartStatus, NoLog,
 };
 pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus};
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
@@ -62,8 +66,8 @@ pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
 pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
 pub use stored_seed::{
-    cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdStage, ColdSymmetry,
-    SEED_CHAIN_INTERVALS,
+    cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,
+    MAX_ATLAS_TRIES, SEED_CHAIN_INTERVALS,
 };
 pub use workspace::AscentWorkspace;
 

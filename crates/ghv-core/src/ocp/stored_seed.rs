@@ -1,19 +1,25 @@
 //! Cold solves from the stored nominal solution ([`super::seed`]): continuation from it to the
 //! goal, with the whole chain of [`cold_start`] as the fallback.
 
+use super::atlas::{
+    continue_from_entry, nearest_entries, AtlasEntry, AtlasMap, ATLAS, ATLAS_WEIGHT_LB,
+};
 use super::cold_start::{
-    cold_start, ColdStartLink, ColdStartReport, ColdStartSettings, ColdStartStatus,
+    cold_start, ColdProblem, ColdStage, ColdStartLink, ColdStartReport, ColdStartSettings,
+    ColdStartStatus,
 };
 use super::continuation::{ContinuationSettings, ContinuationStatus};
 use super::control::{wrap, ControlSolution};
 use super::params::{goal_eps_roll, Params};
 use super::seed::{seed_params, SEED_CONTROLS, SEED_INTERVALS, SEED_NODES};
 use super::workspace::AscentWorkspace;
-use super::OcpSettings;
 use crate::bvp::{BvpReport, BvpStatus};
 use crate::dynamics::Models;
 use crate::wind::{Wind, WindSample};
 use crate::Error;
+
+/// Most atlas entries a cold solve tries ([`ColdStartSettings::atlas_tries`] is capped here).
+pub const MAX_ATLAS_TRIES: usize = 8;
 
 /// Grid of the stored seed solution.
 pub const SEED_CHAIN_INTERVALS: usize = 100;
@@ -25,34 +31,8 @@ pub enum ColdPath {
     StoredSeed,
     /// The whole chain from nothing ([`cold_start`]).
     Chain,
-}
-
-/// A stage of a cold solve, as its log reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ColdStage {
-    /// Continuation from the stored solution to the goal, all parameters at once.
-    FromStoredSeed,
-    /// Continuation from the stored solution, one parameter group at a time.
-    StagedFromStoredSeed,
-    /// A link of the chain from nothing.
-    Chain(ColdStartLink),
-}
-
-impl ColdStage {
-    /// The stage's name in logs.
-    pub const fn name(self) -> &'static str {
-        match self {
-            ColdStage::FromStoredSeed => "from stored seed",
-            ColdStage::StagedFromStoredSeed => "staged from stored seed",
-            ColdStage::Chain(link) => link.name(),
-        }
-    }
-}
-
-impl core::fmt::Display for ColdStage {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.pad(self.name())
-    }
+    /// Continuation from this entry of the atlas ([`super::atlas`]).
+    Atlas(usize),
 }
 
 /// Loads the stored nominal solution ([`super::seed`]) into the workspace on `m` intervals.
@@ -193,49 +173,123 @@ pub fn cold_symmetry(goal: &Params) -> ColdSymmetry {
 /// A reflection through a plane containing the polar axis (or a half-turn about an
 /// equatorial axis) reverses omega, so it maps onto a problem on an Earth spinning the other
 /// way: not a symmetry of a rotating-Earth problem, not used.
-#[allow(clippy::too_many_arguments)]
 pub fn solve_cold<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
-    models: Models<'_>,
-    scales: crate::units::Scales,
-    base: &OcpSettings,
-    goal: &Params,
-    m: usize,
-    m_max: usize,
-    settings: &ColdStartSettings,
-    log: L,
+    mut pb: ColdProblem<'_, L>,
 ) -> Result<(ColdStartReport, ColdPath, ColdSymmetry), Error>
 where
     L: FnMut(ColdStage, f64, &BvpReport),
 {
-    let sym = cold_symmetry(goal);
-    if sym.is_identity() {
-        let (r, path) = solve_cold_image(ws, models, scales, base, goal, m, m_max, settings, log)?;
-        return Ok((r, path, sym));
-    }
-    let flipped = NorthFlipped(models.wind);
-    let image_models = if sym.mirrored {
-        Models {
-            wind: &flipped,
-            ..models
-        }
-    } else {
-        models
+    pb.settings.validate()?;
+    let atlas_its = match solve_from_atlas(ws, &mut pb, ATLAS)? {
+        Ok(done) => return Ok(done),
+        Err(its) => its,
     };
-    let image = sym.apply(goal);
-    let (r, path) = solve_cold_image(
-        ws,
-        image_models,
-        scales,
-        base,
-        &image,
-        m,
-        m_max,
-        settings,
-        log,
-    )?;
-    sym.map_back(ws);
+    let mut pb = pb;
+    pb.settings.max_newton_iterations = pb.settings.max_newton_iterations.saturating_sub(atlas_its);
+    let sym = cold_symmetry(&pb.goal);
+    let (mut r, path) = if pb.settings.max_newton_iterations == 0 {
+        (budget_spent(0), ColdPath::Chain)
+    } else if sym.is_identity() {
+        solve_cold_image(ws, pb.reborrow())?
+    } else {
+        let flipped = NorthFlipped(pb.models.wind);
+        let mut image = pb.reborrow();
+        if sym.mirrored {
+            image.models = Models {
+                wind: &flipped,
+                ..image.models
+            };
+        }
+        image.goal = sym.apply(&image.goal);
+        let out = solve_cold_image(ws, image)?;
+        sym.map_back(ws);
+        out
+    };
+    r.newton_iterations += atlas_its;
     Ok((r, path, sym))
+}
+
+/// The atlas part of [`solve_cold`]: the goal mapped into the atlas frame ([`AtlasMap`]),
+/// continued from the nearest entries that are nearer than the stored seed (at most
+/// [`ColdStartSettings::atlas_tries`], each within
+/// [`ColdStartSettings::atlas_newton_iterations`] and the whole budget); the solution mapped
+/// back. `Err(iterations)` when none converged (or the atlas does not apply: 0).
+#[allow(clippy::type_complexity)]
+fn solve_from_atlas<const CAP: usize, L>(
+    ws: &mut AscentWorkspace<CAP>,
+    pb: &mut ColdProblem<'_, L>,
+    atlas: &[AtlasEntry<'_>],
+) -> Result<Result<(ColdStartReport, ColdPath, ColdSymmetry), usize>, Error>
+where
+    L: FnMut(ColdStage, f64, &BvpReport),
+{
+    let Some(map) = AtlasMap::of(&pb.goal, pb.scales) else {
+        return Ok(Err(0));
+    };
+    if atlas.is_empty() || pb.settings.atlas_tries == 0 {
+        return Ok(Err(0));
+    }
+    let image_goal = map.apply(&pb.goal);
+    let (cand, n) = nearest_entries::<MAX_ATLAS_TRIES>(atlas, &image_goal);
+    let flipped = NorthFlipped(pb.models.wind);
+    let mut iterations = 0;
+    for &(k, _) in cand[..n].iter().take(pb.settings.atlas_tries) {
+        // The stored seed is nearer than the rest: today's path from it.
+        let Some(k) = k else { break };
+        let left = pb.settings.max_newton_iterations.saturating_sub(iterations);
+        if left == 0 {
+            break;
+        }
+        let cap = left.min(pb.settings.atlas_newton_iterations);
+        let mut sub = pb.reborrow();
+        if map.symmetry.mirrored {
+            sub.models = Models {
+                wind: &flipped,
+                ..sub.models
+            };
+        }
+        sub.goal = image_goal;
+        sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
+        let e = &atlas[k];
+        let att = continue_from_entry(
+            ws,
+            &mut sub,
+            Some(e),
+            &e.params,
+            ColdStage::FromAtlas(k),
+            cap,
+        )?;
+        iterations += att.newton_iterations;
+        if att.converged {
+            map.map_back(ws);
+            let r = ColdStartReport {
+                status: ColdStartStatus::Converged,
+                links_done: ColdStartLink::ALL.len(),
+                reached: 1.0,
+                steps: att.steps,
+                newton_iterations: iterations,
+                last: att.last,
+            };
+            return Ok(Ok((r, ColdPath::Atlas(k), map.symmetry)));
+        }
+    }
+    Ok(Err(iterations))
+}
+
+/// The report of a cold solve whose budget ran out before the chain.
+fn budget_spent(iterations: usize) -> ColdStartReport {
+    ColdStartReport {
+        status: ColdStartStatus::Failed(
+            ColdStartLink::Seed,
+            Some(ContinuationStatus::IterationBudget),
+        ),
+        links_done: 0,
+        reached: 0.0,
+        steps: 0,
+        newton_iterations: iterations,
+        last: BvpReport::new(BvpStatus::MaxIterations),
+    }
 }
 
 /// Solves `goal` as it is (no symmetry map; [`solve_cold`] is the entry point) with no previous
@@ -253,21 +307,25 @@ where
 /// 16,000 ft/s: M = 100 stalls near 199,600 ft, M = 200 converges). A stalled coarse solution
 /// resampled to the fine grid is no good start there (tried), so each rung starts from the
 /// stored solution.
-#[allow(clippy::too_many_arguments)]
 pub fn solve_cold_image<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
-    models: Models<'_>,
-    scales: crate::units::Scales,
-    base: &OcpSettings,
-    goal: &Params,
-    m: usize,
-    m_max: usize,
-    settings: &ColdStartSettings,
-    mut log: L,
+    mut pb: ColdProblem<'_, L>,
 ) -> Result<(ColdStartReport, ColdPath), Error>
 where
     L: FnMut(ColdStage, f64, &BvpReport),
 {
+    let ColdProblem {
+        models,
+        scales,
+        base,
+        goal,
+        m,
+        m_max,
+        settings,
+        ..
+    } = pb;
+    let (base, goal, settings) = (&base, &goal, &settings);
+    let log = &mut pb.log;
     settings.validate()?;
     let cs = &settings.continuation;
     let from = seed_params();
@@ -365,28 +423,15 @@ where
     // The chain gets what the stored-seed paths left of the budget.
     let left = settings.max_newton_iterations.saturating_sub(iterations);
     if left == 0 {
-        return Ok((
-            ColdStartReport {
-                status: ColdStartStatus::Failed(
-                    ColdStartLink::Seed,
-                    Some(ContinuationStatus::IterationBudget),
-                ),
-                links_done: 0,
-                reached: 0.0,
-                steps: 0,
-                newton_iterations: iterations,
-                last: BvpReport::new(BvpStatus::MaxIterations),
-            },
-            ColdPath::Chain,
-        ));
+        return Ok((budget_spent(iterations), ColdPath::Chain));
     }
     let chain = ColdStartSettings {
         max_newton_iterations: left,
         ..*settings
     };
-    let mut r = cold_start(ws, models, scales, base, goal, m, &chain, |link, s, r| {
-        log(ColdStage::Chain(link), s, r)
-    })?;
+    let mut sub = pb.reborrow();
+    sub.settings = chain;
+    let mut r = cold_start(ws, sub)?;
     r.newton_iterations += iterations;
     Ok((r, ColdPath::Chain))
 }
