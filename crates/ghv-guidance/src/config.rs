@@ -560,7 +560,8 @@ impl Default for TruthConfig {
 impl TruthConfig {
     /// Checks every value's range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check("truth.density_factor", self.density_factor, 0.1, 10.0)?;
+        let (lo, hi) = crate::models::FACTOR_RANGE;
+        check("truth.density_factor", self.density_factor, lo, hi)?;
         check(
             "truth.density_sinusoid_amplitude",
             self.density_sinusoid_amplitude,
@@ -579,8 +580,9 @@ impl TruthConfig {
             -3600.0,
             3600.0,
         )?;
-        check("truth.thrust_factor", self.thrust_factor, 0.1, 10.0)?;
-        check("truth.cl0_factor", self.cl0_factor, -10.0, 10.0)?;
+        check("truth.thrust_factor", self.thrust_factor, lo, hi)?;
+        let (lo, hi) = crate::models::CL0_FACTOR_RANGE;
+        check("truth.cl0_factor", self.cl0_factor, lo, hi)?;
         check("truth.wind_scale", self.wind_scale, 0.0, 100.0)?;
         check(
             "truth.wind_direction_deg",

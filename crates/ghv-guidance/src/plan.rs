@@ -3,6 +3,7 @@
 
 pub use crate::config::{CAP, DEFAULT_INTERVALS};
 pub use crate::models::ModelSet;
+use crate::models::MODEL_KEYS;
 use crate::scenario::Scenario;
 use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
@@ -172,6 +173,9 @@ pub struct Solution {
     pub intervals: usize,
     /// Largest |dH/dalpha| over interior-alpha nodes (optimality check).
     pub max_abs_dh_dalpha: f64,
+    /// Derivatives of the final weight with respect to the scenario's inputs, from the
+    /// solution's multipliers ([`Sensitivities`]).
+    pub sensitivities: Sensitivities,
     /// Histories over the nodes.
     pub histories: Histories,
     /// The solver's node vectors (nondimensional), for warm starts.
@@ -180,6 +184,178 @@ pub struct Solution {
     /// The scenario parameters solved (nondimensional).
     #[serde(skip)]
     pub params: Option<Params>,
+}
+
+/// Derivatives of the final weight (lb) of the optimum with respect to the scenario's inputs
+/// in interface units, from the solution's multipliers (`ghv_core::ocp::sensitivity`): the
+/// costates at t0 for the initial state, nu for the targets, the adjoint integral of
+/// dH/dtheta for the model factors. Initial speed and flight path are in the scenario's
+/// velocity frame; with the default heading (the launch azimuth of the target inclination) the
+/// target inclination moves the initial heading too, and its derivative includes that.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Sensitivities {
+    /// d W_f / d initial altitude (lb/ft).
+    pub initial_altitude_lb_per_ft: f64,
+    /// d W_f / d initial speed (lb per ft/s).
+    pub initial_speed_lb_per_ft_s: f64,
+    /// d W_f / d initial flight-path angle (lb/deg).
+    pub initial_flight_path_lb_per_deg: f64,
+    /// d W_f / d initial weight (lb/lb).
+    pub initial_weight_lb_per_lb: f64,
+    /// d W_f / d target altitude (lb/ft).
+    pub target_altitude_lb_per_ft: f64,
+    /// d W_f / d target inertial speed (lb per ft/s).
+    pub target_speed_lb_per_ft_s: f64,
+    /// d W_f / d target inclination (lb/deg).
+    pub target_inclination_lb_per_deg: f64,
+    /// d W_f / d target flight-path angle (lb/deg).
+    pub target_flight_path_lb_per_deg: f64,
+    /// d W_f / d density factor (lb per unit factor).
+    pub density_factor_lb: f64,
+    /// d W_f / d thrust factor (lb per unit factor).
+    pub thrust_factor_lb: f64,
+    /// d W_f / d CL0 factor (lb per unit factor).
+    pub cl0_factor_lb: f64,
+}
+
+impl Sensitivities {
+    /// (JSON key, value) pairs in the order of the fields.
+    pub fn items(&self) -> [(&'static str, f64); 11] {
+        [
+            ("initial_altitude_lb_per_ft", self.initial_altitude_lb_per_ft),
+            ("initial_speed_lb_per_ft_s", self.initial_speed_lb_per_ft_s),
+            (
+                "initial_flight_path_lb_per_deg",
+                self.initial_flight_path_lb_per_deg,
+            ),
+            ("initial_weight_lb_per_lb", self.initial_weight_lb_per_lb),
+            ("target_altitude_lb_per_ft", self.target_altitude_lb_per_ft),
+            ("target_speed_lb_per_ft_s", self.target_speed_lb_per_ft_s),
+            (
+                "target_inclination_lb_per_deg",
+                self.target_inclination_lb_per_deg,
+            ),
+            (
+                "target_flight_path_lb_per_deg",
+                self.target_flight_path_lb_per_deg,
+            ),
+            ("density_factor_lb", self.density_factor_lb),
+            ("thrust_factor_lb", self.thrust_factor_lb),
+            ("cl0_factor_lb", self.cl0_factor_lb),
+        ]
+    }
+}
+
+/// The sensitivities of a converged solution `nodes` (see [`Sensitivities`]).
+///
+/// The initial state x0 is a closed-form function of the interface inputs (position and
+/// velocity from altitude, speed, angles; the Earth-relative conversion; the launch azimuth);
+/// its partials dx0/dq come from central differences of that map (steps below), whose error
+/// (rounding over the step, about 1e-10 relative) is far below the solve's. The model factors
+/// enter the equations of motion linearly (density scales q-bar, thrust and fuel flow; the
+/// thrust factor thrust and fuel flow; the CL0 factor C_L and through it C_A and C_N), so
+/// df/dtheta is the central secant over a half-unit step, exact for an affine dependence up to
+/// rounding (a test checks the linearity).
+fn sensitivities(
+    set: &ModelSet,
+    sc: &Scenario,
+    goal: &Params,
+    env: &Environment,
+    settings: &OcpSettings,
+    nodes: &[[f64; ghv_core::ocp::NY]],
+    hints: &[ghv_core::ocp::ControlSolution],
+) -> Result<Sensitivities, PlanError> {
+    let cfg = sc.guidance_config()?;
+    let w0 = env.scales.weight0_lb;
+    let y0 = &nodes[0];
+    let p0: [f64; 7] = core::array::from_fn(|i| y0[7 + i]);
+    // P(t0) . dx0/dq by central differences of the interface-to-x0 map.
+    let x0_of = |c: &crate::GuidanceConfig| -> Result<[f64; 7], PlanError> {
+        let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
+        Ok(p.initial_state()?)
+    };
+    let dx0 = |step: f64, set_q: &dyn Fn(&mut crate::GuidanceConfig, f64)| {
+        let (mut a, mut b) = (cfg, cfg);
+        set_q(&mut a, step);
+        set_q(&mut b, -step);
+        let (xa, xb) = (x0_of(&a)?, x0_of(&b)?);
+        Ok::<f64, PlanError>((0..7).map(|i| p0[i] * (xa[i] - xb[i]) / (2.0 * step)).sum())
+    };
+    let d_alt = dx0(1.0, &|c, e| c.initial_altitude_ft += e)?;
+    let d_speed = dx0(1e-2, &|c, e| c.initial_speed_ft_s += e)?;
+    let d_fpa = dx0(1e-5, &|c, e| c.initial_flight_path_deg += e)?;
+    let d_heading_incl = dx0(1e-5, &|c, e| c.target_inclination_deg += e)?;
+    let yf: [f64; ghv_core::ocp::NY] = nodes[nodes.len() - 1];
+    let g = ghv_core::ocp::target_gradient(&goal.target, &yf);
+    // Model factors: the adjoint integral with df/dtheta from the factor-perturbed models.
+    let f0 = set.factors();
+    let half = |v: f64| 0.5 * v.abs().max(1.0);
+    let steps = [
+        0.5 * f0.density_factor,
+        0.5 * f0.thrust_factor,
+        half(f0.cl0_factor),
+    ];
+    let bumped = |j: usize, s: f64| -> Result<ModelSet, PlanError> {
+        let mut f = f0;
+        match j {
+            0 => f.density_factor += s,
+            1 => f.thrust_factor += s,
+            _ => f.cl0_factor += s,
+        }
+        // Built directly (the half step may leave the `[model]` input range, not the models').
+        let mut m = set.clone();
+        m.atmosphere.density_factor = f.density_factor;
+        m.engine.thrust_factor = f.thrust_factor;
+        m.aero.cl0_factor = f.cl0_factor;
+        Ok(m)
+    };
+    let mut plus = Vec::with_capacity(3);
+    let mut minus = Vec::with_capacity(3);
+    for (j, &s) in steps.iter().enumerate() {
+        plus.push(bumped(j, s)?);
+        minus.push(bumped(j, -s)?);
+    }
+    let models = set.models();
+    let throttle = settings.throttle;
+    let factors = ghv_core::ocp::adjoint_integral::<3>(
+        &nodes
+            .iter()
+            .map(|n| ghv_core::ocp::Node::from_column_slice(n))
+            .collect::<Vec<_>>(),
+        |k, x, p| {
+            let hint = hints.get(k).map_or(0.0, |c| c.roll);
+            let sol = optimal_control(&models, env, settings, x, p, hint)?;
+            let u = Control {
+                alpha: sol.alpha,
+                roll: sol.roll,
+            };
+            let mut out = [[0.0; 7]; 3];
+            for j in 0..3 {
+                let (fa, _) = state_derivative(&plus[j].models(), env, x, &u, throttle)?;
+                let (fb, _) = state_derivative(&minus[j].models(), env, x, &u, throttle)?;
+                for i in 0..7 {
+                    out[j][i] = (fa[i] - fb[i]) / (2.0 * steps[j]);
+                }
+            }
+            Ok(out)
+        },
+    )?;
+    let per_deg = 1.0 / DEG;
+    Ok(Sensitivities {
+        initial_altitude_lb_per_ft: w0 * d_alt,
+        initial_speed_lb_per_ft_s: w0 * d_speed,
+        initial_flight_path_lb_per_deg: w0 * d_fpa,
+        // W_f = W0 m_f and the dynamics depend on the mass only through m W0: d W_f / d W0 is
+        // Pm(t0).
+        initial_weight_lb_per_lb: p0[6],
+        target_altitude_lb_per_ft: w0 * g[0] / R0_FT,
+        target_speed_lb_per_ft_s: w0 * g[1] / ghv_core::units::speed_unit_ft_s(),
+        target_inclination_lb_per_deg: w0 * (g[2] * per_deg + d_heading_incl),
+        target_flight_path_lb_per_deg: w0 * g[3] * per_deg,
+        density_factor_lb: w0 * factors[0],
+        thrust_factor_lb: w0 * factors[1],
+        cl0_factor_lb: w0 * factors[2],
+    })
 }
 
 /// Owns the models and the workspace; reuse it for many solves.
@@ -216,7 +392,12 @@ impl Planner {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
         let m = sc.solver.intervals();
-        let base = OcpSettings::for_models(&self.models.models());
+        // The scenario's `[model]` factors on the planner's models (the truth's path too).
+        let set = self
+            .models
+            .with_factors(&sc.model, &MODEL_KEYS)
+            .map_err(crate::ScenarioError::from)?;
+        let base = OcpSettings::for_models(&set.models());
         let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
             Some((w, wp)) => {
                 // Without an explicit grid a warm start keeps the previous solution's (which
@@ -236,7 +417,7 @@ impl Planner {
                 let mut its = 0;
                 let c = loop {
                     self.ws.load(&w.nodes, None, grid)?;
-                    let models = self.models.models();
+                    let models = set.models();
                     let mut c = self.ws.continuation(
                         |s| {
                             let mut b = base;
@@ -269,7 +450,7 @@ impl Planner {
                     continuation: self.continuation,
                     ..ColdStartSettings::default()
                 };
-                let models = self.models.models();
+                let models = set.models();
                 let verbose = self.verbose;
                 let (r, path, sym) = solve_cold(
                     &mut self.ws,
@@ -315,7 +496,7 @@ impl Planner {
         };
         let elapsed = t0.elapsed().as_secs_f64() * 1e3;
         let m = self.ws.m;
-        let mut sol = self.summarize(sc, &goal, scales, m, &last)?;
+        let mut sol = self.summarize(&set, sc, &goal, scales, m, &last)?;
         sol.newton_iterations = iterations;
         sol.continuation_steps = steps;
         sol.start = start;
@@ -325,13 +506,14 @@ impl Planner {
 
     fn summarize(
         &self,
+        set: &ModelSet,
         sc: &Scenario,
         goal: &Params,
         scales: Scales,
         m: usize,
         last: &BvpReport,
     ) -> Result<Solution, PlanError> {
-        let models = self.models.models();
+        let models = set.models();
         let env = Environment {
             scales,
             omega: goal.omega,
@@ -431,6 +613,7 @@ impl Planner {
         let rf = [yf[0], yf[1], yf[2]];
         let vf = [yf[3], yf[4], yf[5]];
         let fold = |k: &str, f: fn(f64, f64) -> f64, init: f64| h[k].iter().copied().fold(init, f);
+        let sensitivities = sensitivities(set, sc, goal, &env, &settings, &nodes, &self.ws.controls)?;
         Ok(Solution {
             name: sc.name.clone(),
             converged: last.converged(),
@@ -451,6 +634,7 @@ impl Planner {
             solve_time_ms: 0.0,
             intervals: m,
             max_abs_dh_dalpha: max_dh,
+            sensitivities,
             histories: h,
             nodes,
             params: Some(*goal),

@@ -4,7 +4,8 @@
 //! (85,000 ft, 5,500 ft/s, 280,000 lb to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg) and the
 //! defaults documented on each field filling in what is not given (launch from Kennedy Space
 //! Center, inertial velocity on the launch azimuth of the target inclination, rotating Earth,
-//! no constraints, no wind, unperturbed models). Unknown keys are rejected.
+//! no constraints, no wind, unperturbed models (`[model]` and `[truth]` factors 1)). Unknown keys
+//! are rejected.
 
 pub use crate::config::alpha_envelope_deg;
 use crate::config::{ConfigError, GuidanceConfig, TruthConfig};
@@ -26,6 +27,9 @@ pub struct Scenario {
     pub earth: Earth,
     /// Optional path constraints.
     pub constraints: Constraints,
+    /// Constant factors on the planning models (`ghv solve`, Python `solve`): a plan for a
+    /// perturbed model, the same factors `[truth]` applies to the simulated vehicle.
+    pub model: crate::models::ModelFactors,
     /// Solver options.
     pub solver: SolverSpec,
     /// Closed-loop guidance options (`ghv simulate`).
@@ -466,6 +470,7 @@ impl Scenario {
     /// Checks every value's range and the obvious infeasibilities.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.guidance_config()?;
+        self.model.validate()?;
         self.truth_config()?;
         let to = &self.tolerance;
         check("tolerance.altitude_ft", to.altitude_ft, 0.0, 1e6)?;

@@ -161,7 +161,7 @@ pub struct SimResult {
 pub struct Nominal {
     /// The nominal plan.
     pub solution: Solution,
-    /// Planning models (nominal models, guidance winds).
+    /// Planning models (the `[model]` factors, guidance winds).
     pub planning: ModelSet,
 }
 
@@ -175,10 +175,13 @@ impl Nominal {
         let solution = planner.solve(sc, None)?;
         Ok(Self {
             solution,
+            // The plan's `[model]` factors, as the planner applied them.
             planning: ModelSet {
                 wind,
                 ..ModelSet::default()
-            },
+            }
+            .with_factors(&sc.model, &crate::models::MODEL_KEYS)
+            .map_err(|e| PlanError::Scenario(e.into()))?,
         })
     }
 }

@@ -13,11 +13,9 @@ use crate::config::{ConfigError, GuidanceConfig, Problem, TruthConfig};
 use crate::guidance::{Command, NavState};
 use crate::models::ModelSet;
 use ghv_core::ad::v3;
-use ghv_core::atmosphere::Us76;
 use ghv_core::dynamics::{rk4_step, state_derivative, Aux, Control, Environment};
 use ghv_core::ocp::control::wrap;
 use ghv_core::units::Scales;
-use ghv_core::vehicle::{GhameAero, GhameEngine};
 use ghv_core::wind::WindTable;
 use ghv_core::Error;
 
@@ -54,10 +52,23 @@ impl TruthSim {
             key,
             problem: Problem::Model(e),
         };
-        let mut atmosphere = Us76::new(truth.density_factor, truth.density_sinusoid)
-            .map_err(|e| model("truth.density_factor", e))?;
+        // The constant factors through the one path plans use too (`ModelSet::with_factors`).
+        let factors = crate::models::ModelFactors {
+            density_factor: truth.density_factor,
+            thrust_factor: truth.thrust_factor,
+            cl0_factor: truth.cl0_factor,
+        };
+        let mut set = ModelSet::default().with_factors(
+            &factors,
+            &[
+                "truth.density_factor",
+                "truth.thrust_factor",
+                "truth.cl0_factor",
+            ],
+        )?;
         if truth.density_sinusoid {
-            atmosphere = atmosphere
+            set.atmosphere = set
+                .atmosphere
                 .with_sinusoid(
                     truth.density_sinusoid_amplitude,
                     truth.density_sinusoid_wavelength_km,
@@ -106,18 +117,7 @@ impl TruthSim {
         let mut y = [0.0; 9];
         y[..7].copy_from_slice(&x0);
         Ok(Self {
-            models: ModelSet {
-                atmosphere,
-                aero: GhameAero {
-                    cl0_factor: truth.cl0_factor,
-                    ..GhameAero::default()
-                },
-                engine: GhameEngine {
-                    thrust_factor: truth.thrust_factor,
-                    ..GhameEngine::default()
-                },
-                wind,
-            },
+            models: ModelSet { wind, ..set },
             env: Environment {
                 scales,
                 omega: params.omega,

@@ -117,6 +117,16 @@ impl Solution {
     fn max_abs_dh_dalpha(&self) -> f64 {
         self.inner.max_abs_dh_dalpha
     }
+    /// Derivatives of the final weight with respect to the scenario's inputs (lb per unit, the
+    /// keys of `ghv solve --json`'s `sensitivities`), from the solution's multipliers.
+    #[getter]
+    fn sensitivities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in self.inner.sensitivities.items() {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
     /// The scenario solved.
     #[getter]
     fn scenario(&self) -> Scenario {

@@ -36,6 +36,20 @@ SUMMARY = [
     "max_abs_dh_dalpha",
 ]
 
+SENSITIVITIES = [
+    "initial_altitude_lb_per_ft",
+    "initial_speed_lb_per_ft_s",
+    "initial_flight_path_lb_per_deg",
+    "initial_weight_lb_per_lb",
+    "target_altitude_lb_per_ft",
+    "target_speed_lb_per_ft_s",
+    "target_inclination_lb_per_deg",
+    "target_flight_path_lb_per_deg",
+    "density_factor_lb",
+    "thrust_factor_lb",
+    "cl0_factor_lb",
+]
+
 
 def close(a, b, tol=1e-9):
     return math.isclose(a, b, rel_tol=tol, abs_tol=tol)
@@ -56,7 +70,12 @@ def test_nominal_matches_the_cli(nominal, repo):
     )
     cli = json.loads(out.stdout)
     py = nominal.to_dict()
-    assert set(py) == set(cli) == set(SUMMARY) | {"histories"}
+    assert set(py) == set(cli) == set(SUMMARY) | {"histories", "sensitivities"}
+    assert set(nominal.sensitivities) == set(cli["sensitivities"]) == set(SENSITIVITIES)
+    for k, want in cli["sensitivities"].items():
+        got = nominal.sensitivities[k]
+        assert py["sensitivities"][k] == got, k
+        assert close(got, want), f"{k}: python {got!r}, cli {want!r}"
     for k in SUMMARY:
         if k == "solve_time_ms":
             continue

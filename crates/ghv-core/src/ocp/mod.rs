@@ -30,7 +30,9 @@
 //! - `cold_start.rs`: the chain of continuations from nothing (`ColdStartLink`,
 //!   `ColdStartSettings`, `ColdStartStatus`);
 //! - [`seed`]: the stored nominal solution; `stored_seed.rs`: cold solves from it (`solve_cold`);
-//! - `secant.rs`: the dissertation's secant iteration on the final time.
+//! - `secant.rs`: the dissertation's secant iteration on the final time;
+//! - `sensitivity.rs`: gradients of the final mass from a solution's multipliers
+//!   (`target_gradient`, `adjoint_integral`).
 //!
 //! Every public item is re-exported here: `ghv_core::ocp::AscentWorkspace` and so on.
 
@@ -43,6 +45,7 @@ mod continuation;
 mod params;
 mod problem;
 mod secant;
+mod sensitivity;
 mod settings;
 mod stored_seed;
 mod workspace;
@@ -60,6 +63,7 @@ pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
+pub use sensitivity::{adjoint_integral, target_gradient};
 pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
 pub use stored_seed::{
     cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdStage, ColdSymmetry,

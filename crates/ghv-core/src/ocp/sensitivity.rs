@@ -1,0 +1,124 @@
+//! Sensitivities of the optimum from its multipliers: the gradient of the final mass m_f with
+//! respect to the initial state, the targets and model parameters, read off a converged solution
+//! without another solve.
+//!
+//! With G = m_f + nu . Psi(x_f) (the cost J = -m_f of Eq. (4.3) and the terminal conditions), the
+//! transversality conditions of Eq. (4.9) to Eq. (4.11) make P(tf) = dG/dx_f, and the costate
+//! equations P' = -dH/dx of Eq. (4.5) to Eq. (4.7) carry it back, so that at the optimum
+//! - d m_f / d x0 = P(t0);
+//! - d m_f / d c = nu . dPsi/dc for a target c (Psi of Eq. (4.54) to Eq. (4.57) depends on the
+//!   targets explicitly and on no time: with H(tf) = 0, Eq. (4.12), the free final time adds no
+//!   term);
+//! - d m_f / d theta = integral over [t0, tf] of P . df/dtheta dt for a model parameter theta.
+//!
+//! On the solver's grid these hold exactly for the discretized problem, not only to the grid's
+//! accuracy: the midpoint rule of the BVP (Eq. (6.12)) applied to the state and costate
+//! equations together is the discrete adjoint of the midpoint rule on the state (one-stage Gauss,
+//! a symplectic scheme), the node costates being the multipliers of the discrete problem and the
+//! interval multipliers the midpoint averages (P_{k-1} + P_k) / 2. The integral is therefore
+//! the midpoint sum of [`adjoint_integral`], with the midpoint state and control the residual
+//! used. (The one difference: the discrete problem is stationary in tf when the midpoint mean of
+//! H vanishes, the solver imposes H(tf) = 0 at the last node; the two differ at O(h^2).)
+
+use super::{split, Node, Target, I_NU, I_TF, NY};
+use crate::Error;
+
+/// d m_f / d (radius, speed, inclination, flight path) of the target, nondimensional: nu times
+/// the explicit target partials of Psi at the final node `yf`.
+pub fn target_gradient(t: &Target, yf: &[f64; NY]) -> [f64; 4] {
+    let nu: [f64; 4] = core::array::from_fn(|i| yf[I_NU + i]);
+    let r = [yf[0], yf[1], yf[2]];
+    let v = [yf[3], yf[4], yf[5]];
+    let h = crate::ad::v3::cross(&r, &v);
+    let hn = crate::ad::v3::norm(&h);
+    let (si, cf, sf) = (
+        libm::sin(t.inclination),
+        libm::cos(t.flight_path),
+        libm::sin(t.flight_path),
+    );
+    // dPsi_i/dc: Eq. (4.54) Psi_1 = (r.r - r*^2)/2, Eq. (4.55) Psi_2 = (V.V - V*^2)/2,
+    // Eq. (4.56) Psi_3 = h_z - |h| cos i*, Eq. (4.57) Psi_4 = r.V - r* V* sin gamma*.
+    let radius = -nu[0] * t.radius - nu[3] * t.speed * sf;
+    let speed = -nu[1] * t.speed - nu[3] * t.radius * sf;
+    let inclination = nu[2] * hn * si;
+    let flight_path = -nu[3] * t.radius * t.speed * cf;
+    [radius, speed, inclination, flight_path]
+}
+
+/// The adjoint integral of K model parameters, integral of P . df/dtheta dt (nondimensional
+/// time), as the midpoint sum of the solver's grid: sum over intervals k of
+/// (tf / M) P_mid . df/dtheta(x_mid, u_k). `df` gets the interval index, the midpoint state and
+/// costate, and returns df/dtheta_j for each parameter (it finds the midpoint control itself).
+pub fn adjoint_integral<const K: usize>(
+    nodes: &[Node],
+    mut df: impl FnMut(usize, &[f64; 7], &[f64; 7]) -> Result<[[f64; 7]; K], Error>,
+) -> Result<[f64; K], Error> {
+    let m = nodes.len().saturating_sub(1);
+    if m == 0 {
+        return Err(Error::Invalid {
+            what: "adjoint integral needs at least one interval",
+        });
+    }
+    let tf = nodes[m][I_TF];
+    let h = tf / m as f64;
+    let mut out = [0.0; K];
+    for k in 0..m {
+        let mid: [f64; NY] = core::array::from_fn(|i| 0.5 * (nodes[k][i] + nodes[k + 1][i]));
+        let (x, p) = split(&mid);
+        let d = df(k, &x, &p)?;
+        for (j, dj) in d.iter().enumerate() {
+            let s: f64 = (0..7).map(|i| p[i] * dj[i]).sum();
+            out[j] += h * s;
+        }
+    }
+    for v in out {
+        Error::finite("adjoint integral", v)?;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ad::Jet;
+
+    /// The explicit target partials against jets of `Target::psi` in the target (central
+    /// differences of Psi at fixed state: Psi is smooth in the target).
+    #[test]
+    fn target_partials_match_psi() {
+        let t = Target {
+            radius: 1.006,
+            speed: 0.55,
+            inclination: 0.9,
+            flight_path: 0.02,
+        };
+        let mut y = [0.0; NY];
+        let (r, v) = ([0.3, -0.8, 0.55], [0.2, 0.45, -0.1]);
+        y[..3].copy_from_slice(&r);
+        y[3..6].copy_from_slice(&v);
+        let nu = [0.7, -1.3, 0.4, 2.1];
+        y[I_NU..I_NU + 4].copy_from_slice(&nu);
+        let g = target_gradient(&t, &y);
+        let rj: [Jet<6>; 3] = core::array::from_fn(|i| Jet::constant(r[i]));
+        let vj: [Jet<6>; 3] = core::array::from_fn(|i| Jet::constant(v[i]));
+        let g_of = |t: &Target| -> f64 {
+            let psi = t.psi(&rj, &vj);
+            (0..4).map(|i| nu[i] * psi[i].v).sum()
+        };
+        let e = 1e-6;
+        for c in 0..4 {
+            let bump = |s: f64| {
+                let mut b = t;
+                match c {
+                    0 => b.radius += s,
+                    1 => b.speed += s,
+                    2 => b.inclination += s,
+                    _ => b.flight_path += s,
+                }
+                b
+            };
+            let fd = (g_of(&bump(e)) - g_of(&bump(-e))) / (2.0 * e);
+            assert!((g[c] - fd).abs() < 1e-8 * (1.0 + fd.abs()), "{c}: {} vs {fd}", g[c]);
+        }
+    }
+}
