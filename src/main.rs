@@ -252,6 +252,18 @@ fn scenario_help(simulate: bool) -> String {
         "[constraints]",
         &["alpha_min_deg, alpha_max_deg (the model's range)".into()],
     );
+    let md = &d.model;
+    section(
+        "[model]",
+        &[
+            format!("density_factor ({})", md.density_factor),
+            format!("thrust_factor ({}: thrust and fuel flow)", md.thrust_factor),
+            format!(
+                "cl0_factor ({}: the planning models' factors)",
+                md.cl0_factor
+            ),
+        ],
+    );
     section(
         "[solver]",
         &[

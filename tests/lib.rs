@@ -13,3 +13,4 @@ mod campaign;
 mod docs;
 mod envelope;
 mod guidance;
+mod sensitivity;

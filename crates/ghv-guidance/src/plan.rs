@@ -222,7 +222,10 @@ impl Sensitivities {
     /// (JSON key, value) pairs in the order of the fields.
     pub fn items(&self) -> [(&'static str, f64); 11] {
         [
-            ("initial_altitude_lb_per_ft", self.initial_altitude_lb_per_ft),
+            (
+                "initial_altitude_lb_per_ft",
+                self.initial_altitude_lb_per_ft,
+            ),
             ("initial_speed_lb_per_ft_s", self.initial_speed_lb_per_ft_s),
             (
                 "initial_flight_path_lb_per_deg",
@@ -246,115 +249,187 @@ impl Sensitivities {
     }
 }
 
-/// The sensitivities of a converged solution `nodes` (see [`Sensitivities`]).
+/// How one input of [`Sensitivities`] moves the problem.
+#[derive(Clone, Copy)]
+enum Move {
+    /// A field of the guidance configuration (the initial state or the target).
+    Config(fn(&mut crate::GuidanceConfig, f64)),
+    /// The initial weight (lb), as the initial mass at unchanged scales.
+    Weight,
+    /// A model factor: density, thrust, CL0.
+    Factor(usize),
+}
+
+/// The inputs in the order of [`Sensitivities::items`], each with the step of its linear tf
+/// response.
+const MOVES: [(Move, f64); 11] = [
+    (Move::Config(|c, e| c.initial_altitude_ft += e), 10.0),
+    (Move::Config(|c, e| c.initial_speed_ft_s += e), 0.1),
+    (Move::Config(|c, e| c.initial_flight_path_deg += e), 1e-3),
+    (Move::Weight, 10.0),
+    (Move::Config(|c, e| c.target_altitude_ft += e), 10.0),
+    (Move::Config(|c, e| c.target_speed_ft_s += e), 0.1),
+    (Move::Config(|c, e| c.target_inclination_deg += e), 1e-3),
+    (Move::Config(|c, e| c.target_flight_path_deg += e), 1e-3),
+    (Move::Factor(0), 1e-3),
+    (Move::Factor(1), 1e-3),
+    (Move::Factor(2), 1e-3),
+];
+
+/// The models with factor `j` (density, thrust, CL0) moved by `e`, built directly (a step may
+/// leave the `[model]` input range, not the models').
+fn factor_moved(set: &ModelSet, j: usize, e: f64) -> ModelSet {
+    let mut m = set.clone();
+    match j {
+        0 => m.atmosphere.density_factor += e,
+        1 => m.engine.thrust_factor += e,
+        _ => m.aero.cl0_factor += e,
+    }
+    m
+}
+
+/// The sensitivities of the converged solution in `ws` (see [`Sensitivities`] and
+/// `ghv_core::ocp::sensitivity`): explicit terms (P(t0) . dx0/dc, nu . dPsi/dc, the adjoint
+/// integral) plus H_bar dtf/dc, the term of the discrete problem's final-time condition.
 ///
 /// The initial state x0 is a closed-form function of the interface inputs (position and
 /// velocity from altitude, speed, angles; the Earth-relative conversion; the launch azimuth);
-/// its partials dx0/dq come from central differences of that map (steps below), whose error
+/// its partials dx0/dc come from central differences of that map (steps below), whose error
 /// (rounding over the step, about 1e-10 relative) is far below the solve's. The model factors
 /// enter the equations of motion linearly (density scales q-bar, thrust and fuel flow; the
 /// thrust factor thrust and fuel flow; the CL0 factor C_L and through it C_A and C_N), so
 /// df/dtheta is the central secant over a half-unit step, exact for an affine dependence up to
 /// rounding (a test checks the linearity).
+#[allow(clippy::too_many_arguments)]
 fn sensitivities(
+    ws: &mut AscentWorkspace<CAP>,
     set: &ModelSet,
     sc: &Scenario,
     goal: &Params,
     env: &Environment,
     settings: &OcpSettings,
     nodes: &[[f64; ghv_core::ocp::NY]],
-    hints: &[ghv_core::ocp::ControlSolution],
 ) -> Result<Sensitivities, PlanError> {
     let cfg = sc.guidance_config()?;
     let w0 = env.scales.weight0_lb;
     let y0 = &nodes[0];
     let p0: [f64; 7] = core::array::from_fn(|i| y0[7 + i]);
-    // P(t0) . dx0/dq by central differences of the interface-to-x0 map.
+    // P(t0) . dx0/dc by central differences of the interface-to-x0 map.
     let x0_of = |c: &crate::GuidanceConfig| -> Result<[f64; 7], PlanError> {
         let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
         Ok(p.initial_state()?)
     };
-    let dx0 = |step: f64, set_q: &dyn Fn(&mut crate::GuidanceConfig, f64)| {
+    let dx0 = |step: f64, set_q: fn(&mut crate::GuidanceConfig, f64)| {
         let (mut a, mut b) = (cfg, cfg);
         set_q(&mut a, step);
         set_q(&mut b, -step);
         let (xa, xb) = (x0_of(&a)?, x0_of(&b)?);
         Ok::<f64, PlanError>((0..7).map(|i| p0[i] * (xa[i] - xb[i]) / (2.0 * step)).sum())
     };
-    let d_alt = dx0(1.0, &|c, e| c.initial_altitude_ft += e)?;
-    let d_speed = dx0(1e-2, &|c, e| c.initial_speed_ft_s += e)?;
-    let d_fpa = dx0(1e-5, &|c, e| c.initial_flight_path_deg += e)?;
-    let d_heading_incl = dx0(1e-5, &|c, e| c.target_inclination_deg += e)?;
+    let d_alt = dx0(1.0, |c, e| c.initial_altitude_ft += e)?;
+    let d_speed = dx0(1e-2, |c, e| c.initial_speed_ft_s += e)?;
+    let d_fpa = dx0(1e-5, |c, e| c.initial_flight_path_deg += e)?;
+    let d_heading_incl = dx0(1e-5, |c, e| c.target_inclination_deg += e)?;
     let yf: [f64; ghv_core::ocp::NY] = nodes[nodes.len() - 1];
     let g = ghv_core::ocp::target_gradient(&goal.target, &yf);
     // Model factors: the adjoint integral with df/dtheta from the factor-perturbed models.
     let f0 = set.factors();
-    let half = |v: f64| 0.5 * v.abs().max(1.0);
     let steps = [
         0.5 * f0.density_factor,
         0.5 * f0.thrust_factor,
-        half(f0.cl0_factor),
+        0.5 * f0.cl0_factor.abs().max(1.0),
     ];
-    let bumped = |j: usize, s: f64| -> Result<ModelSet, PlanError> {
-        let mut f = f0;
-        match j {
-            0 => f.density_factor += s,
-            1 => f.thrust_factor += s,
-            _ => f.cl0_factor += s,
-        }
-        // Built directly (the half step may leave the `[model]` input range, not the models').
-        let mut m = set.clone();
-        m.atmosphere.density_factor = f.density_factor;
-        m.engine.thrust_factor = f.thrust_factor;
-        m.aero.cl0_factor = f.cl0_factor;
-        Ok(m)
-    };
-    let mut plus = Vec::with_capacity(3);
-    let mut minus = Vec::with_capacity(3);
-    for (j, &s) in steps.iter().enumerate() {
-        plus.push(bumped(j, s)?);
-        minus.push(bumped(j, -s)?);
-    }
+    let plus: Vec<ModelSet> = (0..3).map(|j| factor_moved(set, j, steps[j])).collect();
+    let minus: Vec<ModelSet> = (0..3).map(|j| factor_moved(set, j, -steps[j])).collect();
     let models = set.models();
     let throttle = settings.throttle;
-    let factors = ghv_core::ocp::adjoint_integral::<3>(
-        &nodes
-            .iter()
-            .map(|n| ghv_core::ocp::Node::from_column_slice(n))
-            .collect::<Vec<_>>(),
-        |k, x, p| {
-            let hint = hints.get(k).map_or(0.0, |c| c.roll);
-            let sol = optimal_control(&models, env, settings, x, p, hint)?;
-            let u = Control {
-                alpha: sol.alpha,
-                roll: sol.roll,
-            };
-            let mut out = [[0.0; 7]; 3];
-            for j in 0..3 {
-                let (fa, _) = state_derivative(&plus[j].models(), env, x, &u, throttle)?;
-                let (fb, _) = state_derivative(&minus[j].models(), env, x, &u, throttle)?;
-                for i in 0..7 {
-                    out[j][i] = (fa[i] - fb[i]) / (2.0 * steps[j]);
-                }
+    let hints: Vec<f64> = ws.controls[..nodes.len()].iter().map(|c| c.roll).collect();
+    let node_vecs: Vec<ghv_core::ocp::Node> = nodes
+        .iter()
+        .map(|n| ghv_core::ocp::Node::from_column_slice(n))
+        .collect();
+    let (factors, h_bar) = ghv_core::ocp::adjoint_integral::<3>(&node_vecs, |k, x, p| {
+        let hint = hints.get(k).copied().unwrap_or(0.0);
+        let sol = optimal_control(&models, env, settings, x, p, hint)?;
+        let u = Control {
+            alpha: sol.alpha,
+            roll: sol.roll,
+        };
+        let (f, _) = state_derivative(&models, env, x, &u, throttle)?;
+        let mut out = [[0.0; 7]; 3];
+        for j in 0..3 {
+            let (fa, _) = state_derivative(&plus[j].models(), env, x, &u, throttle)?;
+            let (fb, _) = state_derivative(&minus[j].models(), env, x, &u, throttle)?;
+            for i in 0..7 {
+                out[j][i] = (fa[i] - fb[i]) / (2.0 * steps[j]);
             }
-            Ok(out)
-        },
-    )?;
+        }
+        Ok((f, out))
+    })?;
     let per_deg = 1.0 / DEG;
-    Ok(Sensitivities {
-        initial_altitude_lb_per_ft: w0 * d_alt,
-        initial_speed_lb_per_ft_s: w0 * d_speed,
-        initial_flight_path_lb_per_deg: w0 * d_fpa,
+    // The explicit terms, d W_f / d c at fixed tf (lb per interface unit).
+    let explicit = [
+        w0 * d_alt,
+        w0 * d_speed,
+        w0 * d_fpa,
         // W_f = W0 m_f and the dynamics depend on the mass only through m W0: d W_f / d W0 is
         // Pm(t0).
-        initial_weight_lb_per_lb: p0[6],
-        target_altitude_lb_per_ft: w0 * g[0] / R0_FT,
-        target_speed_lb_per_ft_s: w0 * g[1] / ghv_core::units::speed_unit_ft_s(),
-        target_inclination_lb_per_deg: w0 * (g[2] * per_deg + d_heading_incl),
-        target_flight_path_lb_per_deg: w0 * g[3] * per_deg,
-        density_factor_lb: w0 * factors[0],
-        thrust_factor_lb: w0 * factors[1],
-        cl0_factor_lb: w0 * factors[2],
+        p0[6],
+        w0 * g[0] / R0_FT,
+        w0 * g[1] / ghv_core::units::speed_unit_ft_s(),
+        w0 * (g[2] * per_deg + d_heading_incl),
+        w0 * g[3] * per_deg,
+        w0 * factors[0],
+        w0 * factors[1],
+        w0 * factors[2],
+    ];
+    // The final-time term H_bar dtf/dc, dtf/dc from the linear response of the solved system.
+    let m = nodes.len() - 1;
+    ws.m = m;
+    for (k, n) in node_vecs.iter().enumerate() {
+        ws.nodes[k] = *n;
+    }
+    let mut out = [0.0; 11];
+    for (i, &(mv, e)) in MOVES.iter().enumerate() {
+        let mut dtf = [0.0; 2];
+        for (slot, sign) in [(0, 1.0), (1, -1.0)] {
+            let moved;
+            let a = match mv {
+                Move::Config(set_q) => {
+                    let mut c = cfg;
+                    set_q(&mut c, sign * e);
+                    let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
+                    p.ascent(models, env.scales, settings)?
+                }
+                Move::Weight => {
+                    let mut a = goal.ascent(models, env.scales, settings)?;
+                    a.x0[6] += sign * e / w0;
+                    a
+                }
+                Move::Factor(j) => {
+                    moved = factor_moved(set, j, sign * e);
+                    goal.ascent(moved.models(), env.scales, settings)?
+                }
+            };
+            dtf[slot] = ws.linear_tf_step(&a)?;
+        }
+        let dtf_dc = (dtf[0] - dtf[1]) / (2.0 * e);
+        // Nondimensional mass per unit c; the weight's row is already per lb.
+        let scale = if matches!(mv, Move::Weight) { 1.0 } else { w0 };
+        out[i] = explicit[i] + scale * h_bar * dtf_dc;
+    }
+    Ok(Sensitivities {
+        initial_altitude_lb_per_ft: out[0],
+        initial_speed_lb_per_ft_s: out[1],
+        initial_flight_path_lb_per_deg: out[2],
+        initial_weight_lb_per_lb: out[3],
+        target_altitude_lb_per_ft: out[4],
+        target_speed_lb_per_ft_s: out[5],
+        target_inclination_lb_per_deg: out[6],
+        target_flight_path_lb_per_deg: out[7],
+        density_factor_lb: out[8],
+        thrust_factor_lb: out[9],
+        cl0_factor_lb: out[10],
     })
 }
 
@@ -398,6 +473,11 @@ impl Planner {
             .with_factors(&sc.model, &MODEL_KEYS)
             .map_err(crate::ScenarioError::from)?;
         let base = OcpSettings::for_models(&set.models());
+        // The bank limit: a warm start solves with it directly (its previous solution is
+        // expected to have it); a cold solve finds the unconstrained optimum first and then
+        // continues the limit onto it (below).
+        let max_roll = sc.constraints.max_roll()?;
+        let warm_base = OcpSettings { max_roll, ..base };
         let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
             Some((w, wp)) => {
                 // Without an explicit grid a warm start keeps the previous solution's (which
@@ -420,7 +500,7 @@ impl Planner {
                     let models = set.models();
                     let mut c = self.ws.continuation(
                         |s| {
-                            let mut b = base;
+                            let mut b = warm_base;
                             b.eps_roll = r0 + s * (r1 - r0);
                             Params::blend(&wp, &goal, s).ascent(models, scales, &b)
                         },
@@ -491,12 +571,32 @@ impl Planner {
                         if mir { "mirrored z -> -z" } else { "" },
                     ),
                 };
-                (r.newton_iterations, r.steps, r.last, start)
+                let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
+                if max_roll < core::f64::consts::PI {
+                    let c = self.bank_limit(&set, &goal, scales, &base, max_roll)?;
+                    its += c.newton_iterations;
+                    steps += c.steps;
+                    last = c.last;
+                }
+                (its, steps, last, start)
             }
         };
         let elapsed = t0.elapsed().as_secs_f64() * 1e3;
         let m = self.ws.m;
-        let mut sol = self.summarize(&set, sc, &goal, scales, m, &last)?;
+        let mut sol = self.summarize(&set, sc, &goal, scales, m, &last, max_roll)?;
+        let env = Environment {
+            scales,
+            omega: goal.omega,
+        };
+        let settings = OcpSettings {
+            alpha_min: goal.alpha_min,
+            alpha_max: goal.alpha_max,
+            eps_roll: goal_eps_roll(&goal),
+            max_roll,
+            ..OcpSettings::for_models(&set.models())
+        };
+        sol.sensitivities =
+            sensitivities(&mut self.ws, &set, sc, &goal, &env, &settings, &sol.nodes)?;
         sol.newton_iterations = iterations;
         sol.continuation_steps = steps;
         sol.start = start;
@@ -504,6 +604,70 @@ impl Planner {
         Ok(sol)
     }
 
+    /// Continues the bank limit |roll| <= pi + s (max_roll - pi), s from 0 to 1, from the
+    /// unconstrained solution in the workspace onto the constrained arcs (the maximizing roll
+    /// clamped, `ghv_core::ocp::control::clamp_roll`), as the alpha bound is handled. Nothing
+    /// to do when that solution already keeps the limit (it is then the constrained optimum).
+    fn bank_limit(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        base: &OcpSettings,
+        max_roll: f64,
+    ) -> Result<ghv_core::ocp::ContinuationReport, PlanError> {
+        let m = self.ws.m;
+        let worst = self.ws.controls[..=m]
+            .iter()
+            .fold(0.0f64, |a, c| a.max(c.roll.abs()));
+        let mut rep = ghv_core::ocp::ContinuationReport {
+            status: ghv_core::ocp::ContinuationStatus::Converged,
+            reached: 1.0,
+            steps: 0,
+            failures: 0,
+            newton_iterations: 0,
+            last: BvpReport::new(ghv_core::bvp::BvpStatus::Converged),
+            local_extremal: false,
+        };
+        if worst <= max_roll {
+            return Ok(rep);
+        }
+        let models = set.models();
+        let pi = core::f64::consts::PI;
+        let eps_roll = goal_eps_roll(goal);
+        let verbose = self.verbose;
+        rep = self.ws.continuation(
+            |s| {
+                let b = OcpSettings {
+                    max_roll: pi + s * (max_roll - pi),
+                    eps_roll,
+                    ..*base
+                };
+                goal.ascent(models, scales, &b)
+            },
+            &self.continuation,
+            |s, r, _| {
+                if verbose {
+                    eprintln!(
+                        "  {:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                        "bank limit", r.status, r.iterations, r.residual
+                    );
+                }
+            },
+        )?;
+        if !rep.converged() {
+            return Err(PlanError::NotConverged {
+                status: format!("{:?}", rep.last.status),
+                iterations: rep.newton_iterations,
+                link: "bank limit".into(),
+                reached: rep.reached,
+                reason: rep.status.to_string(),
+            });
+        }
+        Ok(rep)
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn summarize(
         &self,
         set: &ModelSet,
@@ -512,6 +676,7 @@ impl Planner {
         scales: Scales,
         m: usize,
         last: &BvpReport,
+        max_roll: f64,
     ) -> Result<Solution, PlanError> {
         let models = set.models();
         let env = Environment {
@@ -524,6 +689,7 @@ impl Planner {
             alpha_min: goal.alpha_min,
             alpha_max: goal.alpha_max,
             eps_roll: goal_eps_roll(goal),
+            max_roll,
             ..OcpSettings::for_models(&models)
         };
         let nodes: Vec<[f64; ghv_core::ocp::NY]> = self
@@ -613,7 +779,6 @@ impl Planner {
         let rf = [yf[0], yf[1], yf[2]];
         let vf = [yf[3], yf[4], yf[5]];
         let fold = |k: &str, f: fn(f64, f64) -> f64, init: f64| h[k].iter().copied().fold(init, f);
-        let sensitivities = sensitivities(set, sc, goal, &env, &settings, &nodes, &self.ws.controls)?;
         Ok(Solution {
             name: sc.name.clone(),
             converged: last.converged(),
@@ -634,7 +799,7 @@ impl Planner {
             solve_time_ms: 0.0,
             intervals: m,
             max_abs_dh_dalpha: max_dh,
-            sensitivities,
+            sensitivities: Sensitivities::default(),
             histories: h,
             nodes,
             params: Some(*goal),

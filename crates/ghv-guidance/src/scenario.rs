@@ -128,7 +128,7 @@ impl Default for Earth {
     }
 }
 
-/// `[constraints]`: angle-of-attack bounds, each optional.
+/// `[constraints]`: angle-of-attack bounds and a bank limit, each optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Constraints {
@@ -138,6 +138,23 @@ pub struct Constraints {
     /// Upper alpha bound (deg) of Eq. (4.83), default the model's 21.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha_max_deg: Option<f64>,
+    /// Bank limit |bank| <= max_bank_deg about the air-relative velocity (deg; none by default;
+    /// 90: the vehicle flies upright). Honored by `ghv solve` (not yet by the guidance re-plans).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_bank_deg: Option<f64>,
+}
+
+impl Constraints {
+    /// The bank limit in radians (pi: none), checked.
+    pub fn max_roll(&self) -> Result<f64, ScenarioError> {
+        match self.max_bank_deg {
+            None => Ok(core::f64::consts::PI),
+            Some(b) => {
+                check("constraints.max_bank_deg", b, 1e-3, 180.0)?;
+                Ok(b / ghv_core::units::DEG)
+            }
+        }
+    }
 }
 
 /// `[solver]`.
@@ -470,6 +487,7 @@ impl Scenario {
     /// Checks every value's range and the obvious infeasibilities.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.guidance_config()?;
+        self.constraints.max_roll()?;
         self.model.validate()?;
         self.truth_config()?;
         let to = &self.tolerance;

@@ -32,6 +32,8 @@ pub struct ControlSolution {
     pub bound: i8,
     /// d2H/dalpha2 at the solution (negative at a regular interior maximum).
     pub h_aa: f64,
+    /// -1: roll on -max_roll, +1: on +max_roll, 0: interior (or no bank limit).
+    pub roll_bound: i8,
 }
 
 /// Pv counts as along Vr (the roll immaterial, the hint kept) when its part normal to Vr is
@@ -179,6 +181,7 @@ fn best_on_branch(
             h: j.v,
             bound: if best_k == 0 { -1 } else { 1 },
             h_aa: j.h[0][0],
+            roll_bound: 0,
         });
     }
     let tol = c.alpha_tol;
@@ -209,6 +212,7 @@ fn best_on_branch(
             h: jb.v,
             bound: 0,
             h_aa: jb.h[0][0],
+            roll_bound: 0,
         });
     }
     Ok(ControlSolution {
@@ -217,6 +221,7 @@ fn best_on_branch(
         h: j.v,
         bound: 0,
         h_aa: j.h[0][0],
+        roll_bound: 0,
     })
 }
 
@@ -276,7 +281,7 @@ fn polish_2d(
             // Quadratic convergence: take the last step without a line search (see
             // `polish_alpha`).
             a = (a + da).clamp(lo, hi);
-            r = wrap(r + dr);
+            r = clamp_roll(r + dr, s.max_roll).0;
             j = h_jet::<2>(models, env, s, x, p, a, r)?;
             break;
         }
@@ -288,7 +293,7 @@ fn polish_2d(
         let mut accepted = false;
         for _ in 0..c.line_search_halvings {
             let at = (a + da).clamp(lo, hi);
-            let rt = wrap(r + dr);
+            let rt = clamp_roll(r + dr, s.max_roll).0;
             let jt = h_jet::<2>(models, env, s, x, p, at, rt)?;
             if jt.v >= j.v {
                 accepted = true;
@@ -297,7 +302,10 @@ fn polish_2d(
                 r = rt;
                 j = jt;
                 if small {
-                    return Ok(finish(a, r, &j, lo, hi, c.bound_tol));
+                    return Ok(roll_flagged(
+                        finish(a, r, &j, lo, hi, c.bound_tol),
+                        s.max_roll,
+                    ));
                 }
                 break;
             }
@@ -308,7 +316,10 @@ fn polish_2d(
             break;
         }
     }
-    Ok(finish(a, r, &j, lo, hi, c.bound_tol))
+    Ok(roll_flagged(
+        finish(a, r, &j, lo, hi, c.bound_tol),
+        s.max_roll,
+    ))
 }
 
 /// The control at (a, r) with its bound flag (`bound_tol`: see [`ControlSearchSettings`]).
@@ -333,6 +344,35 @@ fn finish<const K: usize>(
         h: j.v,
         bound,
         h_aa: j.h[0][0],
+        roll_bound: 0,
+    }
+}
+
+/// `sol` with its roll's bound flag (the roll on +-`max_roll`).
+fn roll_flagged(mut sol: ControlSolution, max_roll: f64) -> ControlSolution {
+    sol.roll_bound = if max_roll >= PI || sol.roll.abs() < max_roll {
+        0
+    } else if sol.roll > 0.0 {
+        1
+    } else {
+        -1
+    };
+    sol
+}
+
+/// The roll nearest `target` (wrapped) within the bank limit |roll| <= `max_roll`, with its
+/// bound flag: H depends on the roll through cos(roll - target) on a roll branch, so the
+/// constrained maximizer is the allowed roll nearest the branch's (the maximizing control
+/// clamped, as alpha is on its bounds, Eq. (4.90)).
+pub fn clamp_roll(target: f64, max_roll: f64) -> (f64, i8) {
+    let w = wrap(target);
+    if max_roll >= PI || w.abs() <= max_roll {
+        return (w, 0);
+    }
+    if wrap(w - max_roll).abs() <= wrap(w + max_roll).abs() {
+        (max_roll, 1)
+    } else {
+        (-max_roll, -1)
     }
 }
 
@@ -347,8 +387,12 @@ pub fn optimal_control(
     roll_hint: f64,
 ) -> Result<ControlSolution, Error> {
     let roll = pv_roll(models, env, x, p, roll_hint)?;
-    let mut a = best_on_branch(models, env, s, x, p, roll)?;
-    let mut b = best_on_branch(models, env, s, x, p, wrap(roll + PI))?;
+    let (ra, fa) = clamp_roll(roll, s.max_roll);
+    let (rb, fb) = clamp_roll(wrap(roll + PI), s.max_roll);
+    let mut a = best_on_branch(models, env, s, x, p, ra)?;
+    let mut b = best_on_branch(models, env, s, x, p, rb)?;
+    a.roll_bound = fa;
+    b.roll_bound = fb;
     if s.eps_roll > 0.0 {
         a = polish_2d(models, env, s, x, p, a)?;
         b = polish_2d(models, env, s, x, p, b)?;
@@ -378,13 +422,17 @@ pub fn local_control(
     if s.eps_roll == 0.0 {
         let r = pv_roll(models, env, x, p, start.roll)?;
         let flip = wrap(r + PI);
-        from.roll = if wrap(r - start.roll).abs() <= wrap(flip - start.roll).abs() {
+        let branch = if wrap(r - start.roll).abs() <= wrap(flip - start.roll).abs() {
             r
         } else {
             flip
         };
+        let (roll, flag) = clamp_roll(branch, s.max_roll);
+        from.roll = roll;
         // That roll is optimal for every alpha: a 1-D ascent in alpha is enough.
-        return polish_alpha(models, env, s, x, p, from);
+        let mut sol = polish_alpha(models, env, s, x, p, from)?;
+        sol.roll_bound = flag;
+        return Ok(sol);
     }
     polish_2d(models, env, s, x, p, from)
 }

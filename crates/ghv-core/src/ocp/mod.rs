@@ -32,7 +32,7 @@
 //! - [`seed`]: the stored nominal solution; `stored_seed.rs`: cold solves from it (`solve_cold`);
 //! - `secant.rs`: the dissertation's secant iteration on the final time;
 //! - `sensitivity.rs`: gradients of the final mass from a solution's multipliers
-//!   (`target_gradient`, `adjoint_integral`).
+//!   (`target_gradient`, `adjoint_integral`, `AscentWorkspace::linear_tf_step`).
 //!
 //! Every public item is re-exported here: `ghv_core::ocp::AscentWorkspace` and so on.
 
@@ -266,6 +266,15 @@ pub fn control_sensitivity(d: &PointDerivs, sol: &ControlSolution) -> [[f64; 14]
     };
     let huu = d.huu;
     let scale = 1.0 + huu[0][0].abs() + huu[1][1].abs();
+    if sol.roll_bound != 0 {
+        // Roll on the bank limit: fixed there, as alpha on a bound; alpha alone if interior.
+        if sol.bound == 0 && huu[0][0] < -1e-14 * scale {
+            for c in 0..14 {
+                out[0][c] = -rhs(0, c) / huu[0][0];
+            }
+        }
+        return out;
+    }
     if sol.bound == 0 {
         let det = huu[0][0] * huu[1][1] - huu[0][1] * huu[1][0];
         if det.abs() > 1e-12 * scale * scale && huu[0][0] < 0.0 {

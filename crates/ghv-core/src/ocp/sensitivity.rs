@@ -17,10 +17,18 @@
 //! a symplectic scheme), the node costates being the multipliers of the discrete problem and the
 //! interval multipliers the midpoint averages (P_{k-1} + P_k) / 2. The integral is therefore
 //! the midpoint sum of [`adjoint_integral`], with the midpoint state and control the residual
-//! used. (The one difference: the discrete problem is stationary in tf when the midpoint mean of
-//! H vanishes, the solver imposes H(tf) = 0 at the last node; the two differ at O(h^2).)
+//! used.
+//!
+//! One term remains: the discrete problem is stationary in tf when the midpoint mean of H,
+//! H_bar = (1/M) sum_k P_mid . f_mid, vanishes, while the solver imposes H(tf) = 0 at the last
+//! node, Eq. (4.12). The two differ at O(h^2) (H_bar is 2e-4 on the 90,000 ft to 160,000 ft case,
+//! where it moves the initial-altitude derivative by 0.7 %), so every derivative gets
+//! H_bar dtf/dc, with dtf/dc from one linear solve of the BVP's own Newton system
+//! ([`AscentWorkspace::linear_tf_step`]): dV/dc = (explicit term above) + H_bar dtf/dc.
 
-use super::{split, Node, Target, I_NU, I_TF, NY};
+use super::problem::AscentProblem;
+use super::workspace::AscentWorkspace;
+use super::{split, Ascent, Node, Target, I_NU, I_TF, NY};
 use crate::Error;
 
 /// d m_f / d (radius, speed, inclination, flight path) of the target, nondimensional: nu times
@@ -47,12 +55,13 @@ pub fn target_gradient(t: &Target, yf: &[f64; NY]) -> [f64; 4] {
 
 /// The adjoint integral of K model parameters, integral of P . df/dtheta dt (nondimensional
 /// time), as the midpoint sum of the solver's grid: sum over intervals k of
-/// (tf / M) P_mid . df/dtheta(x_mid, u_k). `df` gets the interval index, the midpoint state and
-/// costate, and returns df/dtheta_j for each parameter (it finds the midpoint control itself).
+/// (tf / M) P_mid . df/dtheta(x_mid, u_k); and H_bar, the midpoint mean of P . f. `df` gets the
+/// interval index, the midpoint state and costate, and returns f and df/dtheta_j for each
+/// parameter there (it finds the midpoint control itself).
 pub fn adjoint_integral<const K: usize>(
     nodes: &[Node],
-    mut df: impl FnMut(usize, &[f64; 7], &[f64; 7]) -> Result<[[f64; 7]; K], Error>,
-) -> Result<[f64; K], Error> {
+    mut df: impl FnMut(usize, &[f64; 7], &[f64; 7]) -> Result<([f64; 7], [[f64; 7]; K]), Error>,
+) -> Result<([f64; K], f64), Error> {
     let m = nodes.len().saturating_sub(1);
     if m == 0 {
         return Err(Error::Invalid {
@@ -62,10 +71,13 @@ pub fn adjoint_integral<const K: usize>(
     let tf = nodes[m][I_TF];
     let h = tf / m as f64;
     let mut out = [0.0; K];
+    let mut h_bar = 0.0;
     for k in 0..m {
         let mid: [f64; NY] = core::array::from_fn(|i| 0.5 * (nodes[k][i] + nodes[k + 1][i]));
         let (x, p) = split(&mid);
-        let d = df(k, &x, &p)?;
+        let (f, d) = df(k, &x, &p)?;
+        // Eq. (4.4): H = P . f at the midpoint.
+        h_bar += (0..7).map(|i| p[i] * f[i]).sum::<f64>() / m as f64;
         for (j, dj) in d.iter().enumerate() {
             let s: f64 = (0..7).map(|i| p[i] * dj[i]).sum();
             out[j] += h * s;
@@ -74,7 +86,42 @@ pub fn adjoint_integral<const K: usize>(
     for v in out {
         Error::finite("adjoint integral", v)?;
     }
-    Ok(out)
+    Error::finite("midpoint mean of H", h_bar)?;
+    Ok((out, h_bar))
+}
+
+impl<const CAP: usize> AscentWorkspace<CAP> {
+    /// The final-time component of the Newton step of problem `a` from the current nodes (the
+    /// last solution): one linear solve J dY = -E with the Jacobian at them. For `a` a small
+    /// change of the solved problem this is the first-order change of tf (the central
+    /// difference of two such steps cancels the solution's own residual). The nodes and the
+    /// controls are left as they were; the BVP workspace holds the step.
+    pub fn linear_tf_step(&mut self, a: &Ascent<'_>) -> Result<f64, Error> {
+        a.validate()?;
+        let m = self.m;
+        if m == 0 || m >= CAP {
+            return Err(Error::Capacity {
+                what: "ascent grid intervals",
+                needed: m,
+                capacity: CAP - 1,
+            });
+        }
+        let saved = self.controls;
+        let mut prob = AscentProblem {
+            ascent: *a,
+            controls: &mut self.controls[..=m],
+            reference: &self.reference[..=m],
+        };
+        let r = self
+            .bvp
+            .assemble(&mut prob, 0.0, 1.0, &self.nodes[..=m])
+            .and_then(|_| self.bvp.newton_step());
+        self.controls = saved;
+        r?;
+        self.bvp.step(0).map(|s| s[I_TF]).ok_or(Error::Invalid {
+            what: "linear tf step: no Newton step",
+        })
+    }
 }
 
 #[cfg(test)]
@@ -118,7 +165,11 @@ mod tests {
                 b
             };
             let fd = (g_of(&bump(e)) - g_of(&bump(-e))) / (2.0 * e);
-            assert!((g[c] - fd).abs() < 1e-8 * (1.0 + fd.abs()), "{c}: {} vs {fd}", g[c]);
+            assert!(
+                (g[c] - fd).abs() < 1e-8 * (1.0 + fd.abs()),
+                "{c}: {} vs {fd}",
+                g[c]
+            );
         }
     }
 }

@@ -68,6 +68,8 @@ pub struct OcpSettings {
     pub eps_roll: f64,
     /// Reference roll of the regularization (rad).
     pub roll_ref: f64,
+    /// Bank limit |roll| <= max_roll about the air-relative velocity (rad; pi: none).
+    pub max_roll: f64,
     /// Free final time inside the Newton system (true) or a fixed final time (false).
     pub free_final_time: bool,
     /// Global or local control search.
@@ -104,6 +106,7 @@ impl OcpSettings {
             alpha_ref: 4.0 * d,
             eps_roll: 0.0,
             roll_ref: 0.0,
+            max_roll: PI,
             free_final_time: true,
             control_search: ControlSearch::Global,
             search: ControlSearchSettings::default(),
@@ -135,6 +138,8 @@ impl OcpSettings {
         Error::finite("alpha_ref", self.alpha_ref)?;
         Error::in_range("eps_roll", self.eps_roll, 0.0, 1e6)?;
         Error::finite("roll_ref", self.roll_ref)?;
+        // A bank limit of 0 leaves no roll to choose between the branches: at least 1e-6 rad.
+        Error::in_range("max_roll", self.max_roll, 1e-6, PI)?;
         self.search.validate()
     }
 }

@@ -1,0 +1,240 @@
+//! The sensitivities of `ghv solve` (issue 15): each derivative of the final weight, read off
+//! the solution's multipliers, against central differences of re-solves.
+//!
+//! The finite differences are warm re-solves from the base solution at q +- h and q +- 2h; their
+//! uncertainty is estimated as |D(h) - D(2h)| (the truncation error of D(h) is a quarter of
+//! that difference, the solves' own noise is ~1e-9 lb). A derivative passes when it is within
+//! 1 % of D(h) or within that uncertainty.
+
+use crate::common::{scenario, solve_logged};
+use ghv_core::dynamics::{state_derivative, Control, Environment};
+use ghv_core::units::Scales;
+use ghv_guidance::models::{ModelFactors, ModelSet};
+use ghv_guidance::{Planner, Scenario, Solution};
+
+/// One input of the sensitivities: its JSON key, how to move it, the step h.
+struct Input {
+    key: &'static str,
+    bump: fn(&mut Scenario, f64),
+    h: f64,
+}
+
+/// The inputs and their steps: large enough that the solves' noise (~1e-9 lb) is negligible
+/// over 2h, small enough that the curvature is (checked by the 2h difference).
+const INPUTS: [Input; 11] = [
+    Input {
+        key: "initial_altitude_lb_per_ft",
+        bump: |s, e| s.initial.altitude_ft += e,
+        h: 100.0,
+    },
+    Input {
+        key: "initial_speed_lb_per_ft_s",
+        bump: |s, e| s.initial.speed_ft_s += e,
+        h: 5.0,
+    },
+    Input {
+        key: "initial_flight_path_lb_per_deg",
+        bump: |s, e| s.initial.flight_path_deg += e,
+        h: 0.05,
+    },
+    Input {
+        key: "initial_weight_lb_per_lb",
+        bump: |s, e| s.initial.weight_lb += e,
+        h: 500.0,
+    },
+    Input {
+        key: "target_altitude_lb_per_ft",
+        bump: |s, e| s.target.altitude_ft += e,
+        h: 100.0,
+    },
+    Input {
+        key: "target_speed_lb_per_ft_s",
+        bump: |s, e| s.target.speed_ft_s += e,
+        h: 5.0,
+    },
+    Input {
+        key: "target_inclination_lb_per_deg",
+        bump: |s, e| s.target.inclination_deg += e,
+        h: 0.05,
+    },
+    Input {
+        key: "target_flight_path_lb_per_deg",
+        bump: |s, e| s.target.flight_path_deg += e,
+        h: 0.05,
+    },
+    Input {
+        key: "density_factor_lb",
+        bump: |s, e| s.model.density_factor += e,
+        h: 0.005,
+    },
+    Input {
+        key: "thrust_factor_lb",
+        bump: |s, e| s.model.thrust_factor += e,
+        h: 0.005,
+    },
+    Input {
+        key: "cl0_factor_lb",
+        bump: |s, e| s.model.cl0_factor += e,
+        h: 0.005,
+    },
+];
+
+fn value(s: &Solution, key: &str) -> f64 {
+    s.sensitivities
+        .items()
+        .iter()
+        .find(|(k, _)| *k == key)
+        .map_or(f64::NAN, |(_, v)| *v)
+}
+
+/// Checks every sensitivity of `sc` against the re-solves; returns the failures.
+fn check_case(label: &str, sc: &Scenario) -> Vec<String> {
+    let mut failures = Vec::new();
+    let base = match solve_logged(sc, None) {
+        Ok(s) => s,
+        Err(e) => return vec![format!("{label}: base solve failed: {e}")],
+    };
+    let mut planner = Planner::new();
+    eprintln!("[sens] {label}: W_f {:.3} lb", base.final_weight_lb);
+    eprintln!("[sens] key | adjoint | FD(h) | FD(2h) | h | rel. diff | FD uncertainty");
+    for inp in &INPUTS {
+        let mut w = |e: f64| -> Result<f64, String> {
+            let mut s = sc.clone();
+            (inp.bump)(&mut s, e);
+            planner
+                .solve(&s, Some(&base))
+                .map(|r| r.final_weight_lb)
+                .map_err(|e| format!("{label}: {} {e:+}: {e}", inp.key))
+        };
+        let h = inp.h;
+        let fd = |w: &mut dyn FnMut(f64) -> Result<f64, String>, h: f64| {
+            Ok::<f64, String>((w(h)? - w(-h)?) / (2.0 * h))
+        };
+        let (d1, d2) = match (fd(&mut w, h), fd(&mut w, 2.0 * h)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => {
+                failures.push(e);
+                continue;
+            }
+        };
+        let adj = value(&base, inp.key);
+        let unc = (d1 - d2).abs();
+        let diff = (adj - d1).abs();
+        eprintln!(
+            "[sens] {} | {adj:.6e} | {d1:.6e} | {d2:.6e} | {h} | {:.4} % | {:.4} %",
+            inp.key,
+            100.0 * diff / d1.abs(),
+            100.0 * unc / d1.abs()
+        );
+        if !(diff <= 0.01 * d1.abs() || diff <= unc) {
+            failures.push(format!(
+                "{label}: {}: adjoint {adj} vs FD {d1} (2h: {d2}), {:.3} %",
+                inp.key,
+                100.0 * diff / d1.abs()
+            ));
+        }
+    }
+    failures
+}
+
+/// Each sensitivity against central differences of re-solves, on the nominal case (Table 7.1,
+/// 85,000 ft) and three others of Tables 7.1-7.4: 70,000 ft of Table 7.1, 90,000 ft to
+/// 160,000 ft of Table 7.2, 75,000 ft to 150,000 ft at 16,000 ft/s of Table 7.4.
+#[test]
+#[ignore = "four cold solves and 176 warm re-solves (~1 min in release)"]
+fn sensitivities_match_central_differences_of_resolves() {
+    let cases = [
+        (
+            "Table 7.1, 85,000 ft (nominal)",
+            scenario(85_000.0, 130_000.0, 14_000.0, None),
+        ),
+        (
+            "Table 7.1, 70,000 ft",
+            scenario(70_000.0, 130_000.0, 14_000.0, None),
+        ),
+        (
+            "Table 7.2, 90,000 -> 160,000 ft",
+            scenario(90_000.0, 160_000.0, 14_000.0, None),
+        ),
+        (
+            "Table 7.4, 75,000 -> 150,000 ft, 16,000 ft/s",
+            scenario(75_000.0, 150_000.0, 16_000.0, None),
+        ),
+    ];
+    let mut failures = Vec::new();
+    for (label, sc) in &cases {
+        failures.extend(check_case(label, sc));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The factor partials df/dtheta are exact secants because the equations of motion are affine
+/// in each factor: the second difference over the factor vanishes to rounding at a state and
+/// control of the nominal solution.
+#[test]
+fn equations_of_motion_are_affine_in_the_model_factors() {
+    let sol = crate::common::nominal_solution();
+    let scales = Scales::new(280_000.0);
+    let env = Environment {
+        scales,
+        omega: scales.omega_e(),
+    };
+    let keys = ghv_guidance::models::MODEL_KEYS;
+    for k in [10, 50, 90] {
+        let y = &sol.nodes[k];
+        let x: [f64; 7] = core::array::from_fn(|i| y[i]);
+        let u = Control {
+            alpha: sol.histories["alpha_deg"][k] / ghv_core::units::DEG,
+            roll: sol.histories["bank_deg"][k] / ghv_core::units::DEG,
+        };
+        for j in 0..3 {
+            let f_at = |t: f64| {
+                let mut f = ModelFactors::default();
+                match j {
+                    0 => f.density_factor = t,
+                    1 => f.thrust_factor = t,
+                    _ => f.cl0_factor = t,
+                }
+                let set = ModelSet::default().with_factors(&f, &keys).unwrap();
+                state_derivative(&set.models(), &env, &x, &u, 1.0)
+                    .unwrap()
+                    .0
+            };
+            let (a, b, c) = (f_at(0.5), f_at(1.0), f_at(1.5));
+            for i in 3..7 {
+                let second = a[i] - 2.0 * b[i] + c[i];
+                let slope = (c[i] - a[i]).abs();
+                assert!(
+                    second.abs() <= 1e-12 * (slope + b[i].abs()),
+                    "node {k}, factor {j}, component {i}: second difference {second:e}, slope {slope:e}"
+                );
+            }
+        }
+    }
+}
+
+/// `[model]` factors: the planner uses them (a 2 % thrust shortfall costs fuel, by about the
+/// thrust sensitivity times 0.02), bad values name the key.
+#[test]
+fn model_factors_reach_the_plan_and_are_checked() {
+    let e = Scenario::from_toml("[model]\nthrust_factor = 0.0\n").unwrap_err();
+    assert_eq!(e.key, "model.thrust_factor");
+    let e = Scenario::from_toml("[model]\ndensity_factor = nan\n").unwrap_err();
+    assert_eq!(e.key, "model.density_factor");
+    let e = Scenario::from_toml("[model]\ncl0 = 1.0\n").unwrap_err();
+    assert!(e.to_string().contains("cl0"), "{e}");
+    let nominal = crate::common::nominal_solution();
+    let mut sc = Scenario::nominal();
+    sc.model.thrust_factor = 0.98;
+    let s = Planner::new().solve(&sc, Some(nominal)).unwrap();
+    let want = nominal.final_weight_lb - 0.02 * nominal.sensitivities.thrust_factor_lb;
+    // Linear prediction over a 2 % step: within 2 % of the change (the curvature).
+    let change = nominal.final_weight_lb - s.final_weight_lb;
+    assert!(change > 0.0, "a thrust shortfall must cost fuel: {change}");
+    assert_within!(
+        s.final_weight_lb,
+        want,
+        0.02 * change,
+        "final weight at 0.98 thrust vs the linear prediction"
+    );
+}
