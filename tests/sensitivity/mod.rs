@@ -1,5 +1,6 @@
-//! The sensitivities of `ghv solve` (issue 15): each derivative of the final weight, read off
-//! the solution's multipliers, against central differences of re-solves.
+//! Issue 15: the sensitivities of `ghv solve` (each derivative of the final weight, read off the
+//! solution's multipliers, against central differences of re-solves), the `[model]` factors and
+//! the bank limit `[constraints] max_bank_deg`.
 //!
 //! The finite differences are warm re-solves from the base solution at q +- h and q +- 2h; their
 //! uncertainty is estimated as |D(h) - D(2h)| (the truncation error of D(h) is a quarter of
@@ -98,13 +99,21 @@ fn check_case(label: &str, sc: &Scenario) -> Vec<String> {
     eprintln!("[sens] {label}: W_f {:.3} lb", base.final_weight_lb);
     eprintln!("[sens] key | adjoint | FD(h) | FD(2h) | h | rel. diff | FD uncertainty");
     for inp in &INPUTS {
+        // A model factor is no parameter of the warm start's continuation (its path is the
+        // new model all along: one Newton solve from the base), and near a control switch that
+        // solve can land on a neighbouring discrete solution: the factors re-solve cold (the
+        // stored solution's path), warm only if that fails.
+        let model = inp.key.ends_with("factor_lb");
         let mut w = |e: f64| -> Result<f64, String> {
             let mut s = sc.clone();
             (inp.bump)(&mut s, e);
-            planner
-                .solve(&s, Some(&base))
-                .map(|r| r.final_weight_lb)
-                .map_err(|e| format!("{label}: {} {e:+}: {e}", inp.key))
+            let first = planner.solve(&s, if model { None } else { Some(&base) });
+            let r = match first {
+                Err(_) if model => planner.solve(&s, Some(&base)),
+                r => r,
+            };
+            r.map(|r| r.final_weight_lb)
+                .map_err(|err| format!("{label}: {} {e:+}: {err}", inp.key))
         };
         let h = inp.h;
         let fd = |w: &mut dyn FnMut(f64) -> Result<f64, String>, h: f64| {
@@ -141,7 +150,7 @@ fn check_case(label: &str, sc: &Scenario) -> Vec<String> {
 /// 85,000 ft) and three others of Tables 7.1-7.4: 70,000 ft of Table 7.1, 90,000 ft to
 /// 160,000 ft of Table 7.2, 75,000 ft to 150,000 ft at 16,000 ft/s of Table 7.4.
 #[test]
-#[ignore = "four cold solves and 176 warm re-solves (~1 min in release)"]
+#[ignore = "4 cold solves, 132 warm and 48 cold re-solves (~3 min in release)"]
 fn sensitivities_match_central_differences_of_resolves() {
     let cases = [
         (
@@ -213,8 +222,8 @@ fn equations_of_motion_are_affine_in_the_model_factors() {
     }
 }
 
-/// `[model]` factors: the planner uses them (a 2 % thrust shortfall costs fuel, by about the
-/// thrust sensitivity times 0.02), bad values name the key.
+/// `[model]` factors: the planner uses them (a 1 % thrust shortfall costs fuel, by the thrust
+/// sensitivity times 0.01 to first order), bad values name the key.
 #[test]
 fn model_factors_reach_the_plan_and_are_checked() {
     let e = Scenario::from_toml("[model]\nthrust_factor = 0.0\n").unwrap_err();
@@ -225,16 +234,80 @@ fn model_factors_reach_the_plan_and_are_checked() {
     assert!(e.to_string().contains("cl0"), "{e}");
     let nominal = crate::common::nominal_solution();
     let mut sc = Scenario::nominal();
-    sc.model.thrust_factor = 0.98;
-    let s = Planner::new().solve(&sc, Some(nominal)).unwrap();
-    let want = nominal.final_weight_lb - 0.02 * nominal.sensitivities.thrust_factor_lb;
-    // Linear prediction over a 2 % step: within 2 % of the change (the curvature).
+    sc.model.thrust_factor = 0.99;
+    let s = Planner::new().solve(&sc, None).unwrap();
+    let want = nominal.final_weight_lb - 0.01 * nominal.sensitivities.thrust_factor_lb;
+    // The linear prediction over a 1 % step: within 2 % of the change (its curvature: a 2 %
+    // step leaves 2.7 % of the change, so 1 % leaves about 1.3 %).
     let change = nominal.final_weight_lb - s.final_weight_lb;
     assert!(change > 0.0, "a thrust shortfall must cost fuel: {change}");
     assert_within!(
         s.final_weight_lb,
         want,
         0.02 * change,
-        "final weight at 0.98 thrust vs the linear prediction"
+        "final weight at 0.99 thrust vs the linear prediction"
     );
+}
+
+/// The bank limit's clamp: the allowed roll nearest the branch's, flagged on a bound.
+#[test]
+fn clamp_roll_picks_the_nearest_allowed_roll() {
+    use ghv_core::ocp::control::clamp_roll;
+    use std::f64::consts::PI;
+    let d = PI / 180.0;
+    assert_eq!(clamp_roll(30.0 * d, PI), (30.0 * d, 0));
+    assert_eq!(clamp_roll(30.0 * d, 90.0 * d), (30.0 * d, 0));
+    assert_eq!(clamp_roll(173.0 * d, 90.0 * d), (90.0 * d, 1));
+    assert_eq!(clamp_roll(-100.0 * d, 90.0 * d), (-90.0 * d, -1));
+    // Past 180 deg (wrapped to -170) the nearer end is -90.
+    assert_eq!(clamp_roll(190.0 * d, 90.0 * d), (-90.0 * d, -1));
+}
+
+/// `[constraints] max_bank_deg = 30` on the nominal case (whose optimum banks to 54 deg): the
+/// limit holds at every node, the targets are met, alpha is optimal on the constrained arcs,
+/// and the constrained optimum is no better than the unconstrained one.
+#[test]
+#[ignore = "cold solve and a bank-limit continuation (~5 s in release)"]
+fn bank_limit_holds_on_the_nominal_case() {
+    let free = crate::common::nominal_solution();
+    assert!(free.max_bank_deg > 50.0, "{}", free.max_bank_deg);
+    let mut sc = scenario(85_000.0, 130_000.0, 14_000.0, None);
+    sc.constraints.max_bank_deg = Some(30.0);
+    let s = solve_logged(&sc, None).expect("bank-limited solve");
+    crate::common::assert_targets_met(&sc, &s);
+    let worst = s.histories["bank_deg"]
+        .iter()
+        .fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(worst <= 30.0 + 1e-9, "max |bank| {worst}");
+    assert!(
+        worst > 30.0 - 1e-9,
+        "the limit binds somewhere: max |bank| {worst}"
+    );
+    assert!(s.max_abs_dh_dalpha < 1e-6, "{}", s.max_abs_dh_dalpha);
+    assert!(
+        s.final_weight_lb <= free.final_weight_lb + 1e-6,
+        "{} vs {}",
+        s.final_weight_lb,
+        free.final_weight_lb
+    );
+    eprintln!(
+        "[bank] nominal, |bank| <= 30 deg: W_f {:.1} lb (free {:.1} lb, max bank {:.1} deg), tf {:.2} s",
+        s.final_weight_lb, free.final_weight_lb, free.max_bank_deg, s.final_time_s
+    );
+}
+
+/// Known gap: the 55,000 ft case of Table 7.1 upright (`max_bank_deg = 90`; the rolled optimum
+/// banks to 173 deg, 233,207.4 lb). The continuation in the limit from the rolled solution
+/// reaches 155 deg and stalls where midpoint controls switch between the clamped roll branches
+/// (+limit, -limit, and the opposite branch); the cold path with the limit on all along folds
+/// near 75,000 ft. Skipped by `.ci/run` (`--skip gap_`).
+#[test]
+#[ignore = "known gap: the upright 55,000 ft extremal is not reached"]
+fn gap_upright_55kft_table_7_1() {
+    let mut sc = scenario(55_000.0, 130_000.0, 14_000.0, None);
+    sc.constraints.max_bank_deg = Some(90.0);
+    let s = solve_logged(&sc, None).expect("upright 55,000 ft");
+    crate::common::assert_targets_met(&sc, &s);
+    assert!(s.max_bank_deg <= 90.0 + 1e-9);
+    assert!(s.final_weight_lb <= 233_207.5);
 }

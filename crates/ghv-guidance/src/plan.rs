@@ -466,7 +466,6 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
-        let m = sc.solver.intervals();
         // The scenario's `[model]` factors on the planner's models (the truth's path too).
         let set = self
             .models
@@ -526,57 +525,28 @@ impl Planner {
                 (c.newton_iterations, c.steps, c.last, "warm".to_string())
             }
             None => {
-                let cs = ColdStartSettings {
-                    continuation: self.continuation,
-                    ..ColdStartSettings::default()
-                };
-                let models = set.models();
-                let verbose = self.verbose;
-                let (r, path, sym) = solve_cold(
-                    &mut self.ws,
-                    models,
-                    scales,
-                    &base,
-                    &goal,
-                    m,
-                    sc.solver.max_intervals(),
-                    &cs,
-                    |link, s, r| {
-                        if verbose {
-                            eprintln!(
-                                "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                                r.status, r.iterations, r.residual
-                            );
-                        }
-                    },
-                )?;
-                if !r.converged() {
-                    return Err(PlanError::from(&r));
-                }
-                let from = match path {
-                    ColdPath::StoredSeed => "from the stored nominal solution",
-                    ColdPath::Chain => "full continuation chain",
-                };
-                // The exact symmetry the solve went through (`solve_cold`), if any.
-                let start = match (sym.rotation != 0.0, sym.mirrored) {
-                    (false, false) => format!("cold ({from})"),
-                    (rot, mir) => format!(
-                        "cold ({from}, solved {}{}{} and mapped back exactly)",
-                        if rot {
-                            format!("rotated {:.3} deg about the polar axis", sym.rotation * DEG)
-                        } else {
-                            String::new()
-                        },
-                        if rot && mir { ", " } else { "" },
-                        if mir { "mirrored z -> -z" } else { "" },
-                    ),
-                };
+                let (r, start) = self.cold(&set, scales, &base, &goal, sc)?;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
+                let mut start = start;
                 if max_roll < core::f64::consts::PI {
-                    let c = self.bank_limit(&set, &goal, scales, &base, max_roll)?;
-                    its += c.newton_iterations;
-                    steps += c.steps;
-                    last = c.last;
+                    match self.bank_limit(&set, &goal, scales, &base, max_roll) {
+                        Ok(c) => {
+                            its += c.newton_iterations;
+                            steps += c.steps;
+                            last = c.last;
+                        }
+                        Err(PlanError::NotConverged { .. }) => {
+                            // The continuation in the limit crossed a control switch it could
+                            // not follow: solve cold with the limit on all along (the stored
+                            // solution's path keeps it from where it first binds).
+                            let (r2, s2) = self.cold(&set, scales, &warm_base, &goal, sc)?;
+                            its += r2.newton_iterations;
+                            steps += r2.steps;
+                            last = r2.last;
+                            start = format!("{s2}, bank limit on all along");
+                        }
+                        Err(e) => return Err(e),
+                    }
                 }
                 (its, steps, last, start)
             }
@@ -602,6 +572,64 @@ impl Planner {
         sol.start = start;
         sol.solve_time_ms = elapsed;
         Ok(sol)
+    }
+
+    /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
+    fn cold(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        base: &OcpSettings,
+        goal: &Params,
+        sc: &Scenario,
+    ) -> Result<(ColdStartReport, String), PlanError> {
+        let m = sc.solver.intervals();
+        let cs = ColdStartSettings {
+            continuation: self.continuation,
+            ..ColdStartSettings::default()
+        };
+        let models = set.models();
+        let verbose = self.verbose;
+        let (r, path, sym) = solve_cold(
+            &mut self.ws,
+            models,
+            scales,
+            base,
+            goal,
+            m,
+            sc.solver.max_intervals(),
+            &cs,
+            |link, s, r| {
+                if verbose {
+                    eprintln!(
+                        "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                        r.status, r.iterations, r.residual
+                    );
+                }
+            },
+        )?;
+        if !r.converged() {
+            return Err(PlanError::from(&r));
+        }
+        let from = match path {
+            ColdPath::StoredSeed => "from the stored nominal solution",
+            ColdPath::Chain => "full continuation chain",
+        };
+        // The exact symmetry the solve went through (`solve_cold`), if any.
+        let start = match (sym.rotation != 0.0, sym.mirrored) {
+            (false, false) => format!("cold ({from})"),
+            (rot, mir) => format!(
+                "cold ({from}, solved {}{}{} and mapped back exactly)",
+                if rot {
+                    format!("rotated {:.3} deg about the polar axis", sym.rotation * DEG)
+                } else {
+                    String::new()
+                },
+                if rot && mir { ", " } else { "" },
+                if mir { "mirrored z -> -z" } else { "" },
+            ),
+        };
+        Ok((r, start))
     }
 
     /// Continues the bank limit |roll| <= pi + s (max_roll - pi), s from 0 to 1, from the
