@@ -4,7 +4,8 @@
 //! (85,000 ft, 5,500 ft/s, 280,000 lb to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg) and the
 //! defaults documented on each field filling in what is not given (launch from Kennedy Space
 //! Center, inertial velocity on the launch azimuth of the target inclination, rotating Earth,
-//! no constraints, no wind, unperturbed models). Unknown keys are rejected.
+//! no constraints, no wind, unperturbed models (`[model]` and `[truth]` factors 1)). Unknown keys
+//! are rejected.
 
 pub use crate::config::alpha_envelope_deg;
 use crate::config::{ConfigError, GuidanceConfig, TruthConfig};
@@ -26,6 +27,9 @@ pub struct Scenario {
     pub earth: Earth,
     /// Optional path constraints.
     pub constraints: Constraints,
+    /// Constant factors on the planning models (`ghv solve`, Python `solve`): a plan for a
+    /// perturbed model, the same factors `[truth]` applies to the simulated vehicle.
+    pub model: crate::models::ModelFactors,
     /// Solver options.
     pub solver: SolverSpec,
     /// Closed-loop guidance options (`ghv simulate`).
@@ -124,7 +128,7 @@ impl Default for Earth {
     }
 }
 
-/// `[constraints]`: angle-of-attack bounds, each optional.
+/// `[constraints]`: angle-of-attack bounds and a bank limit, each optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Constraints {
@@ -134,6 +138,23 @@ pub struct Constraints {
     /// Upper alpha bound (deg) of Eq. (4.83), default the model's 21.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha_max_deg: Option<f64>,
+    /// Bank limit |bank| <= max_bank_deg about the air-relative velocity (deg; none by default;
+    /// 90: the vehicle flies upright). Honored by `ghv solve` (not yet by the guidance re-plans).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_bank_deg: Option<f64>,
+}
+
+impl Constraints {
+    /// The bank limit in radians (pi: none), checked.
+    pub fn max_roll(&self) -> Result<f64, ScenarioError> {
+        match self.max_bank_deg {
+            None => Ok(core::f64::consts::PI),
+            Some(b) => {
+                check("constraints.max_bank_deg", b, 1e-3, 180.0)?;
+                Ok(b / ghv_core::units::DEG)
+            }
+        }
+    }
 }
 
 /// `[solver]`.
@@ -466,6 +487,8 @@ impl Scenario {
     /// Checks every value's range and the obvious infeasibilities.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.guidance_config()?;
+        self.constraints.max_roll()?;
+        self.model.validate()?;
         self.truth_config()?;
         let to = &self.tolerance;
         check("tolerance.altitude_ft", to.altitude_ft, 0.0, 1e6)?;

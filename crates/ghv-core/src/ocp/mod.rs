@@ -32,7 +32,9 @@
 //! - [`seed`]: the stored nominal solution; `stored_seed.rs`: cold solves from it (`solve_cold`);
 //! - [`atlas`]: the stored solution atlas and continuation from its entries (used by
 //!   `solve_cold` first);
-//! - `secant.rs`: the dissertation's secant iteration on the final time.
+//! - `secant.rs`: the dissertation's secant iteration on the final time;
+//! - `sensitivity.rs`: gradients of the final mass from a solution's multipliers
+//!   (`target_gradient`, `adjoint_integral`, `AscentWorkspace::linear_tf_step`).
 //!
 //! Every public item is re-exported here: `ghv_core::ocp::AscentWorkspace` and so on.
 
@@ -46,6 +48,7 @@ mod continuation;
 mod params;
 mod problem;
 mod secant;
+mod sensitivity;
 mod settings;
 mod stored_seed;
 mod workspace;
@@ -64,6 +67,7 @@ pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
+pub use sensitivity::{adjoint_integral, target_gradient};
 pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
 pub use stored_seed::{
     cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,
@@ -266,6 +270,15 @@ pub fn control_sensitivity(d: &PointDerivs, sol: &ControlSolution) -> [[f64; 14]
     };
     let huu = d.huu;
     let scale = 1.0 + huu[0][0].abs() + huu[1][1].abs();
+    if sol.roll_bound != 0 {
+        // Roll on the bank limit: fixed there, as alpha on a bound; alpha alone if interior.
+        if sol.bound == 0 && huu[0][0] < -1e-14 * scale {
+            for c in 0..14 {
+                out[0][c] = -rhs(0, c) / huu[0][0];
+            }
+        }
+        return out;
+    }
     if sol.bound == 0 {
         let det = huu[0][0] * huu[1][1] - huu[0][1] * huu[1][0];
         if det.abs() > 1e-12 * scale * scale && huu[0][0] < 0.0 {
