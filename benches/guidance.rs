@@ -4,7 +4,12 @@
 //! moved 1 s along (`resample`), free final time, local control search, plus building the
 //! plan's commands (node 0's optimal control and the interpolation table). This is the
 //! cycle-time budget of the 1 Hz guidance (Sec. 7.2: a converged re-plan within the cycle).
-//! The guidance is rebuilt from the nominal nodes before every timed call (not timed).
+//! The guidance is rebuilt from the nominal nodes before every timed call (not timed); the
+//! timed call is the whole slow-loop call: the navigation checks, the cycle decisions (due,
+//! open-loop tail, free or held final time), the warm start, the attempts and the plan swap.
+//!
+//! `guidance/command`: the fast loop, [`Guidance::command`] at that state after the re-plan
+//! (the held first attitude plus the q-bar throttle law on the planning models).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -57,6 +62,16 @@ fn bench(c: &mut Criterion) {
             },
             BatchSize::PerIteration,
         )
+    });
+    let mut g = fresh();
+    let info = g.replan(&nav);
+    assert!(info.outcome.converged(), "{info:?}");
+    grp.bench_function("command", |b| {
+        b.iter(|| {
+            let (c, fault) = g.command(black_box(&nav));
+            assert!(fault.is_none());
+            black_box(c)
+        })
     });
     grp.finish();
 }

@@ -712,8 +712,13 @@ fn print_sim_summary(sc: &Scenario, r: &SimResult) {
         "min throttle phi_t / eta", r.min_throttle, r.min_eta
     );
     println!(
-        "  {:<28} {} ({} failed), median {:.1} ms, max {:.1} ms",
-        "re-plans", r.replans, r.replan_failures, r.replan_ms_median, r.replan_ms_max
+        "  {:<28} {} ({} failed), median {:.1} ms, p99 {:.1} ms, max {:.1} ms",
+        "re-plans",
+        r.replans,
+        r.replan_failures,
+        r.replan_ms_median,
+        r.replan_ms_p99,
+        r.replan_ms_max
     );
 }
 

@@ -42,7 +42,7 @@ fn line(label: &str, r: &SimResult) -> String {
     format!(
         "[sim] {label:<28} {:<11} met {:<5} tf {:7.2} s  W {:9.1} lb  (plan {:6.2} s {:9.1} lb)  \
          dh {:+7.1} ft  dV {:+6.2} ft/s  di {:+.4}  dgam {:+.4} deg  alpha {:.2}..{:.2} deg  \
-         max qbar {:6.1} psf  min phi {:.3}  re-plans {} ({} failed) median {:.1} ms max {:.1} ms",
+         max qbar {:6.1} psf  min phi {:.3}  re-plans {} ({} failed) median {:.1} ms p99 {:.1} ms max {:.1} ms",
         r.mode,
         r.targets_met,
         r.final_time_s,
@@ -60,6 +60,7 @@ fn line(label: &str, r: &SimResult) -> String {
         r.replans,
         r.replan_failures,
         r.replan_ms_median,
+        r.replan_ms_p99,
         r.replan_ms_max
     )
 }
@@ -333,6 +334,7 @@ fn cli_simulate_json_fields() {
         "replans",
         "replan_failures",
         "replan_ms_median",
+        "replan_ms_p99",
         "replan_ms_max",
         "histories",
     ] {

@@ -12,7 +12,7 @@
 //!   ([`clopper_pearson_lower`]), the final-weight spread, the worst terminal errors.
 
 use crate::scenario::{Scenario, ScenarioError};
-use crate::sim::{simulate_with, Nominal, SimError, SimOptions};
+use crate::sim::{percentile, simulate_with, Nominal, SimError, SimOptions};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -462,14 +462,6 @@ pub struct Summary {
     pub max_cycle_ms: f64,
     /// Ids of the runs that did not meet the targets.
     pub failed_ids: Vec<u64>,
-}
-
-/// Percentile `p` (0..1) of sorted values, linear between order statistics.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let x = p * (sorted.len() - 1) as f64;
-    let (i, f) = (x.floor() as usize, x - x.floor());
-    let j = (i + 1).min(sorted.len() - 1);
-    sorted[i] + f * (sorted[j] - sorted[i])
 }
 
 fn spread(v: &[f64]) -> Option<Spread> {

@@ -138,6 +138,8 @@ pub struct SimResult {
     pub replan_failures: usize,
     /// Median re-plan wall time (ms).
     pub replan_ms_median: f64,
+    /// 99th percentile of the re-plan wall times (ms; linear between order statistics).
+    pub replan_ms_p99: f64,
     /// Largest re-plan wall time (ms).
     pub replan_ms_max: f64,
     /// Median Newton iterations per re-plan.
@@ -221,6 +223,17 @@ pub struct CycleRecord {
 pub fn simulate(sc: &Scenario, opts: &SimOptions) -> Result<SimResult, SimError> {
     let nominal = Nominal::plan(sc)?;
     simulate_with(sc, &nominal, opts)
+}
+
+/// Percentile `p` (0..1) of sorted values, linear between order statistics (0 when empty).
+pub(crate) fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let x = p * (sorted.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    let j = (i + 1).min(sorted.len() - 1);
+    sorted[i] + f * (sorted[j] - sorted[i])
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -393,6 +406,9 @@ pub fn simulate_with(
     let mut ms: Vec<f64> = cycles.iter().map(|c| c.wall_ms).collect();
     let mut its: Vec<f64> = cycles.iter().map(|c| c.iterations as f64).collect();
     let ms_max = ms.iter().copied().fold(0.0, f64::max);
+    // `median` sorts, so the percentile below reads sorted values.
+    let ms_median = median(&mut ms);
+    let ms_p99 = percentile(&ms, 0.99);
     if !min_phi.is_finite() {
         min_phi = last_cmd.throttle;
         min_eta = last_cmd.eta;
@@ -425,7 +441,8 @@ pub fn simulate_with(
         min_eta,
         replans: cycles.len(),
         replan_failures: cycles.iter().filter(|c| !c.status.converged()).count(),
-        replan_ms_median: median(&mut ms),
+        replan_ms_median: ms_median,
+        replan_ms_p99: ms_p99,
         replan_ms_max: ms_max,
         replan_iterations_median: median(&mut its),
         command_faults: faults,

@@ -160,6 +160,11 @@ impl SimResult {
     fn replan_ms_median(&self) -> f64 {
         self.inner.replan_ms_median
     }
+    /// 99th percentile of the re-plan wall times (ms).
+    #[getter]
+    fn replan_ms_p99(&self) -> f64 {
+        self.inner.replan_ms_p99
+    }
     /// Largest re-plan wall time (ms).
     #[getter]
     fn replan_ms_max(&self) -> f64 {

@@ -60,6 +60,7 @@ SUMMARY = [
     "replans",
     "replan_failures",
     "replan_ms_median",
+    "replan_ms_p99",
     "replan_ms_max",
     "replan_iterations_median",
     "plan_final_time_s",
@@ -69,7 +70,7 @@ SUMMARY = [
 ]
 
 # Wall-clock fields: the only ones that differ between two identical runs.
-WALL = {"replan_ms_median", "replan_ms_max"}
+WALL = {"replan_ms_median", "replan_ms_p99", "replan_ms_max"}
 
 
 def without_wall(d):
@@ -176,6 +177,7 @@ def test_histories_and_cycles(table_7_6):
     np.testing.assert_allclose(ct, np.arange(len(cycles)) * 1.0, atol=1e-9)
     assert all(c["status"] == "converged" and c["iterations"] >= 1 for c in cycles)
     assert max(c["wall_ms"] for c in cycles) == r.replan_ms_max
+    assert r.replan_ms_median <= r.replan_ms_p99 <= r.replan_ms_max
     assert cycles[-1]["time_to_go_s"] > 19.0  # no re-plan in the last open_loop_last_s = 20 s
     assert cycles[0]["predicted_weight_lb"] == pytest.approx(r.plan_final_weight_lb, rel=1e-9)
 

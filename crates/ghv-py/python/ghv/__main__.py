@@ -79,7 +79,7 @@ def _sim_summary(sc: "ghv.Scenario", r: "ghv.SimResult") -> str:
         (
             "re-plans",
             f"{r.replans} ({r.replan_failures} failed), median {r.replan_ms_median:.1f} ms,"
-            f" max {r.replan_ms_max:.1f} ms",
+            f" p99 {r.replan_ms_p99:.1f} ms, max {r.replan_ms_max:.1f} ms",
         ),
     ]
     lines += [f"  {name:<28} {value}" for name, value in rows]
