@@ -82,40 +82,6 @@ impl<const N: usize> Stage<N> {
         y_old: zv(),
         dy: zv(),
     };
-
-    #[inline]
-    fn get(&self, nl: usize, r: usize, c: usize) -> f64 {
-        match (r < nl, c < N) {
-            (true, true) => self.tl[(r, c)],
-            (true, false) => self.tr[(r, c - N)],
-            (false, true) => self.bl[(r - nl, c)],
-            (false, false) => self.br[(r - nl, c - N)],
-        }
-    }
-
-    #[inline]
-    fn set(&mut self, nl: usize, r: usize, c: usize, v: f64) {
-        match (r < nl, c < N) {
-            (true, true) => self.tl[(r, c)] = v,
-            (true, false) => self.tr[(r, c - N)] = v,
-            (false, true) => self.bl[(r - nl, c)] = v,
-            (false, false) => self.br[(r - nl, c - N)] = v,
-        }
-    }
-
-    /// Row `r` of the window as (left matrix, right matrix, local row).
-    #[inline]
-    fn row(
-        &mut self,
-        nl: usize,
-        r: usize,
-    ) -> (&mut SMatrix<f64, N, N>, &mut SMatrix<f64, N, N>, usize) {
-        if r < nl {
-            (&mut self.tl, &mut self.tr, r)
-        } else {
-            (&mut self.bl, &mut self.br, r - nl)
-        }
-    }
 }
 
 impl<const N: usize> Last<N> {
@@ -175,6 +141,83 @@ fn check_pivot(p: f64, scale: f64) -> Result<(), FactorError> {
     }
 }
 
+/// Column `c` of a column-major `N x N` block.
+#[inline]
+fn col<const N: usize>(a: &SMatrix<f64, N, N>, c: usize) -> &[f64] {
+    &a.as_slice()[c * N..(c + 1) * N]
+}
+
+/// One window in row-major order: rows of `tl | tr` (block 0), then rows of `bl | br`
+/// (block 1). The elimination's row updates then run over contiguous memory; the arithmetic is
+/// the row-by-row elimination's, operation for operation.
+struct RowWindow<const N: usize> {
+    l: [[[f64; N]; N]; 2],
+    r: [[[f64; N]; N]; 2],
+}
+
+impl<const N: usize> RowWindow<N> {
+    /// Block and local row of window row `i`.
+    #[inline]
+    fn at(nl: usize, i: usize) -> (usize, usize) {
+        if i < nl {
+            (0, i)
+        } else {
+            (1, i - nl)
+        }
+    }
+
+    /// Left part (node k's columns) of window row `i`.
+    #[inline]
+    fn left(&self, nl: usize, i: usize) -> &[f64; N] {
+        let (b, r) = Self::at(nl, i);
+        &self.l[b][r]
+    }
+
+    /// Swaps window rows `j < p`.
+    fn swap(&mut self, nl: usize, j: usize, p: usize) {
+        let ((bj, rj), (bp, rp)) = (Self::at(nl, j), Self::at(nl, p));
+        for half in [&mut self.l, &mut self.r] {
+            if bj == bp {
+                half[bj].swap(rj, rp);
+            } else {
+                let (top, bottom) = half.split_at_mut(1);
+                core::mem::swap(&mut top[0][rj], &mut bottom[0][rp]);
+            }
+        }
+    }
+
+    fn load(st: &Stage<N>, nl: usize) -> Self {
+        let mut w = Self {
+            l: [[[0.0; N]; N]; 2],
+            r: [[[0.0; N]; N]; 2],
+        };
+        for c in 0..N {
+            for r in 0..nl {
+                w.l[0][r][c] = st.tl[(r, c)];
+                w.r[0][r][c] = st.tr[(r, c)];
+            }
+            for r in 0..N {
+                w.l[1][r][c] = st.bl[(r, c)];
+                w.r[1][r][c] = st.br[(r, c)];
+            }
+        }
+        w
+    }
+
+    fn store(&self, st: &mut Stage<N>, nl: usize) {
+        for c in 0..N {
+            for r in 0..nl {
+                st.tl[(r, c)] = self.l[0][r][c];
+                st.tr[(r, c)] = self.r[0][r][c];
+            }
+            for r in 0..N {
+                st.bl[(r, c)] = self.l[1][r][c];
+                st.br[(r, c)] = self.r[1][r][c];
+            }
+        }
+    }
+}
+
 /// Factors the assembled staircase in place. `stages.len()` is `M >= 1`.
 ///
 /// Expects `stages[0].tl` rows `0..nl` = left-condition Jacobian, `stages[k].bl | br` =
@@ -189,18 +232,17 @@ pub(crate) fn factor<const N: usize>(
     stages[0].tr = zm();
     for k in 0..m {
         let st = &mut stages[k];
+        let mut w = RowWindow::<N>::load(st, nl);
         let mut scale = [0.0_f64; N];
         for (j, s) in scale.iter_mut().enumerate() {
-            *s = col_max(rows, j, |r, c| st.get(nl, r, c));
+            *s = col_max(rows, j, |r, c| w.left(nl, r)[c]);
         }
-        let mut pl = [0.0_f64; N];
-        let mut pr = [0.0_f64; N];
         for j in 0..N {
             // Partial pivoting over the window rows not yet used.
             let mut p = j;
-            let mut best = libm::fabs(st.get(nl, j, j));
+            let mut best = libm::fabs(w.left(nl, j)[j]);
             for r in j + 1..rows {
-                let v = libm::fabs(st.get(nl, r, j));
+                let v = libm::fabs(w.left(nl, r)[j]);
                 if v > best {
                     best = v;
                     p = r;
@@ -208,34 +250,30 @@ pub(crate) fn factor<const N: usize>(
             }
             st.piv[j] = p;
             if p != j {
-                for c in 0..2 * N {
-                    let a = st.get(nl, j, c);
-                    let b = st.get(nl, p, c);
-                    st.set(nl, j, c, b);
-                    st.set(nl, p, c, a);
-                }
+                w.swap(nl, j, p);
             }
-            let pivot = st.get(nl, j, j);
+            let pivot = w.left(nl, j)[j];
             check_pivot(pivot, scale[j])?;
-            for c in 0..N {
-                pl[c] = st.get(nl, j, c);
-                pr[c] = st.get(nl, j, N + c);
-            }
+            let (bj, rj) = RowWindow::<N>::at(nl, j);
+            let pl = w.l[bj][rj];
+            let pr = w.r[bj][rj];
             let inv = 1.0 / pivot;
             for i in j + 1..rows {
-                let (ml, mr, ri) = st.row(nl, i);
-                let l = ml[(ri, j)] * inv;
-                ml[(ri, j)] = l;
+                let (b, ri) = RowWindow::<N>::at(nl, i);
+                let row = &mut w.l[b][ri];
+                let l = row[j] * inv;
+                row[j] = l;
                 if l != 0.0 {
-                    for c in j + 1..N {
-                        ml[(ri, c)] -= l * pl[c];
+                    for (a, &q) in row[j + 1..].iter_mut().zip(&pl[j + 1..]) {
+                        *a -= l * q;
                     }
-                    for c in 0..N {
-                        mr[(ri, c)] -= l * pr[c];
+                    for (a, &q) in w.r[b][ri].iter_mut().zip(&pr) {
+                        *a -= l * q;
                     }
                 }
             }
         }
+        w.store(st, nl);
         // Window rows N..nl+N (= bottom rows N-nl..N) now have zeros in node k's columns; their
         // node-(k+1) columns are the top rows of the next window.
         let left_over = stages[k].br;
@@ -295,7 +333,6 @@ pub(crate) fn solve<const N: usize>(
     nl: usize,
 ) -> bool {
     let m = stages.len();
-    let rows = nl + N;
     let mut w = Rows::<N> {
         t: -last.el,
         b: zv(),
@@ -315,9 +352,15 @@ pub(crate) fn solve<const N: usize>(
         for j in 0..N {
             let wj = w.get(j);
             if wj != 0.0 {
-                for i in j + 1..rows {
-                    let v = w.get(i) - st.get(nl, i, j) * wj;
-                    w.set(i, v);
+                // Rows j+1..rows: top rows t0..nl, bottom rows b0..N (column j is contiguous).
+                let (t0, b0) = ((j + 1).min(nl), (j + 1).max(nl) - nl);
+                let ct = col(&st.tl, j);
+                for i in t0..nl {
+                    w.t[i] -= ct[i] * wj;
+                }
+                let cb = col(&st.bl, j);
+                for i in b0..N {
+                    w.b[i] -= cb[i] * wj;
                 }
             }
         }
@@ -365,19 +408,33 @@ pub(crate) fn solve<const N: usize>(
     for k in (0..m).rev() {
         let st = &mut stages[k];
         let mut rhs = st.c;
-        for r in 0..N {
-            let mut s = 0.0;
-            for c in 0..N {
-                s += st.get(nl, r, N + c) * next[c];
+        // R_k dy_{k+1}, row sums accumulated over c in order (as a row-by-row dot product),
+        // column by column over contiguous storage. Pivot rows 0..nl are `tr`'s top rows, the
+        // rest `br`'s first N - nl rows.
+        let mut s = [0.0_f64; N];
+        for (c, &nc) in next.iter().enumerate() {
+            let (ct, cb) = (col(&st.tr, c), col(&st.br, c));
+            for r in 0..nl {
+                s[r] += ct[r] * nc;
             }
-            rhs[r] -= s;
+            for r in nl..N {
+                s[r] += cb[r - nl] * nc;
+            }
+        }
+        for r in 0..N {
+            rhs[r] -= s[r];
         }
         for j in (0..N).rev() {
+            let (u, row) = if j < nl {
+                (&st.tl, j)
+            } else {
+                (&st.bl, j - nl)
+            };
             let mut s = rhs[j];
             for c in j + 1..N {
-                s -= st.get(nl, j, c) * rhs[c];
+                s -= u[(row, c)] * rhs[c];
             }
-            rhs[j] = s / st.get(nl, j, j);
+            rhs[j] = s / u[(row, j)];
         }
         finite &= rhs.iter().all(|v| v.is_finite());
         st.dy = rhs;
