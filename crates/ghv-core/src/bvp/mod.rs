@@ -110,6 +110,21 @@ pub trait BvpProblem<const N: usize> {
         self.rhs(k, t, y, f)
     }
 
+    /// [`BvpProblem::rhs_jacobian`] at the point of the last [`BvpProblem::rhs`] call for
+    /// interval `k` (the solver calls this when it knows that, i.e. for every Jacobian of
+    /// [`BvpWorkspace::solve`]), so a problem may reuse what that call cached instead of
+    /// recomputing it. Must give the same result as `rhs_jacobian`; the default calls it.
+    fn rhs_jacobian_at_last_rhs(
+        &mut self,
+        k: usize,
+        t: f64,
+        y: &SVector<f64, N>,
+        f: &mut SVector<f64, N>,
+        j: &mut SMatrix<f64, N, N>,
+    ) -> Result<(), Error> {
+        self.rhs_jacobian(k, t, y, f, j)
+    }
+
     /// Writes the left residuals `B0(y0)` in rows `0..n_left` of `r` and their Jacobian in the same rows of `j`.
     fn left(
         &mut self,

@@ -165,11 +165,14 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
     }
 
     /// Residual sweep: fills `E` (and the Jacobian blocks if `jac`); returns `(max |E|, ||E||^2)`.
+    /// `at_last`: `y` is where the last residual sweep was made (the Jacobian then comes from
+    /// [`BvpProblem::rhs_jacobian_at_last_rhs`]).
     fn sweep<P: BvpProblem<N>>(
         &mut self,
         problem: &mut P,
         y: &[SVector<f64, N>],
         jac: bool,
+        at_last: bool,
         calls: &mut usize,
     ) -> Result<(f64, f64), EvalFail> {
         let m = self.m;
@@ -212,9 +215,12 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
             *calls += 1;
             if jac {
                 j.fill(0.0);
-                problem
-                    .rhs_jacobian(k, t, &ymid, &mut f, &mut j)
-                    .map_err(EvalFail::Problem)?;
+                if at_last {
+                    problem.rhs_jacobian_at_last_rhs(k, t, &ymid, &mut f, &mut j)
+                } else {
+                    problem.rhs_jacobian(k, t, &ymid, &mut f, &mut j)
+                }
+                .map_err(EvalFail::Problem)?;
                 if j.iter().any(|v| !v.is_finite()) {
                     return Err(EvalFail::NonFinite);
                 }
@@ -304,7 +310,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         self.setup(problem.n_left(), t0, t1, y)?;
         self.phase = PHASE_EMPTY;
         let mut calls = 0;
-        match self.sweep(problem, y, jacobian, &mut calls) {
+        match self.sweep(problem, y, jacobian, false, &mut calls) {
             Ok((max, _)) => {
                 self.phase = if jacobian {
                     PHASE_ASSEMBLED
@@ -469,7 +475,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         rep: &mut BvpReport,
     ) -> Option<(f64, f64)> {
         rep.residual_evaluations += 1;
-        match self.sweep(problem, y, false, &mut rep.rhs_calls) {
+        match self.sweep(problem, y, false, false, &mut rep.rhs_calls) {
             Ok(v) => Some(v),
             Err(EvalFail::Problem(e)) => {
                 rep.problem_error = Some(e);
@@ -539,10 +545,12 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                 self.phase = PHASE_STEPPED;
             } else {
                 since_fresh = 0;
-                // Jacobian at the accepted iterate (the backup equals y here).
+                // Jacobian at the accepted iterate (the backup equals y here), which is where
+                // the last residual sweep was made: the initial one, the accepted trial's or the
+                // one after a restore.
                 rep.jacobian_calls += self.m;
                 let mut unused = 0;
-                match self.sweep(problem, y, true, &mut unused) {
+                match self.sweep(problem, y, true, true, &mut unused) {
                     Ok(_) => self.phase = PHASE_ASSEMBLED,
                     Err(fail) => {
                         if let EvalFail::Problem(e) = fail {

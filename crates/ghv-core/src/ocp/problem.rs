@@ -36,6 +36,26 @@ impl AscentProblem<'_, '_> {
         }
         Ok(sol)
     }
+
+    /// The right-hand side and its Jacobian at `y` with the optimal control `sol` there.
+    fn jacobian_with(
+        &self,
+        y: &[f64; NY],
+        sol: &ControlSolution,
+        f: &mut Node,
+        j: &mut SMatrix<f64, NY, NY>,
+    ) -> Result<(), Error> {
+        let mut out = [0.0; NY];
+        let mut jac = [[0.0; NY]; NY];
+        rhs_at(&self.ascent, y, sol, &mut out, Some(&mut jac))?;
+        *f = Node::from_column_slice(&out);
+        for r in 0..NY {
+            for c in 0..NY {
+                j[(r, c)] = jac[r][c];
+            }
+        }
+        Ok(())
+    }
 }
 
 fn arr(y: &Node) -> [f64; NY] {
@@ -66,16 +86,23 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
     ) -> Result<(), Error> {
         let ya = arr(y);
         let sol = self.control_at(k, &ya)?;
-        let mut out = [0.0; NY];
-        let mut jac = [[0.0; NY]; NY];
-        rhs_at(&self.ascent, &ya, &sol, &mut out, Some(&mut jac))?;
-        *f = Node::from_column_slice(&out);
-        for r in 0..NY {
-            for c in 0..NY {
-                j[(r, c)] = jac[r][c];
-            }
+        self.jacobian_with(&ya, &sol, f, j)
+    }
+
+    fn rhs_jacobian_at_last_rhs(
+        &mut self,
+        k: usize,
+        t: f64,
+        y: &Node,
+        f: &mut Node,
+        j: &mut SMatrix<f64, NY, NY>,
+    ) -> Result<(), Error> {
+        // The last `rhs` call at this point left its control in `controls[k]`: the control
+        // search (a deterministic function of the point and the fixed reference) is not redone.
+        match self.controls.get(k).copied() {
+            Some(sol) => self.jacobian_with(&arr(y), &sol, f, j),
+            None => self.rhs_jacobian(k, t, y, f, j),
         }
-        Ok(())
     }
 
     fn left(&mut self, y0: &Node, r: &mut Node, j: &mut SMatrix<f64, NY, NY>) -> Result<(), Error> {
