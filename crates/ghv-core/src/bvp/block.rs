@@ -141,6 +141,12 @@ fn check_pivot(p: f64, scale: f64) -> Result<(), FactorError> {
     }
 }
 
+/// Column `c` of a column-major `N x N` block, mutable.
+#[inline]
+fn col_mut<const N: usize>(a: &mut SMatrix<f64, N, N>, c: usize) -> &mut [f64] {
+    &mut a.as_mut_slice()[c * N..(c + 1) * N]
+}
+
 /// Column `c` of a column-major `N x N` block.
 #[inline]
 fn col<const N: usize>(a: &SMatrix<f64, N, N>, c: usize) -> &[f64] {
@@ -192,13 +198,15 @@ impl<const N: usize> RowWindow<N> {
             r: [[[0.0; N]; N]; 2],
         };
         for c in 0..N {
+            let (tl, tr) = (col(&st.tl, c), col(&st.tr, c));
+            let (bl, br) = (col(&st.bl, c), col(&st.br, c));
             for r in 0..nl {
-                w.l[0][r][c] = st.tl[(r, c)];
-                w.r[0][r][c] = st.tr[(r, c)];
+                w.l[0][r][c] = tl[r];
+                w.r[0][r][c] = tr[r];
             }
             for r in 0..N {
-                w.l[1][r][c] = st.bl[(r, c)];
-                w.r[1][r][c] = st.br[(r, c)];
+                w.l[1][r][c] = bl[r];
+                w.r[1][r][c] = br[r];
             }
         }
         w
@@ -206,13 +214,21 @@ impl<const N: usize> RowWindow<N> {
 
     fn store(&self, st: &mut Stage<N>, nl: usize) {
         for c in 0..N {
+            let tl = col_mut(&mut st.tl, c);
             for r in 0..nl {
-                st.tl[(r, c)] = self.l[0][r][c];
-                st.tr[(r, c)] = self.r[0][r][c];
+                tl[r] = self.l[0][r][c];
             }
+            let tr = col_mut(&mut st.tr, c);
+            for r in 0..nl {
+                tr[r] = self.r[0][r][c];
+            }
+            let bl = col_mut(&mut st.bl, c);
             for r in 0..N {
-                st.bl[(r, c)] = self.l[1][r][c];
-                st.br[(r, c)] = self.r[1][r][c];
+                bl[r] = self.l[1][r][c];
+            }
+            let br = col_mut(&mut st.br, c);
+            for r in 0..N {
+                br[r] = self.r[1][r][c];
             }
         }
     }
@@ -233,9 +249,12 @@ pub(crate) fn factor<const N: usize>(
     for k in 0..m {
         let st = &mut stages[k];
         let mut w = RowWindow::<N>::load(st, nl);
+        // Column scales of node k's columns (rows in order, as `col_max` takes them).
         let mut scale = [0.0_f64; N];
-        for (j, s) in scale.iter_mut().enumerate() {
-            *s = col_max(rows, j, |r, c| w.left(nl, r)[c]);
+        for r in 0..rows {
+            for (s, &v) in scale.iter_mut().zip(w.left(nl, r)) {
+                *s = libm::fmax(*s, libm::fabs(v));
+            }
         }
         for j in 0..N {
             // Partial pivoting over the window rows not yet used.
