@@ -288,6 +288,10 @@ fn scenario_help(simulate: bool) -> String {
                     g.max_cycle_iterations
                 ),
                 format!(
+                    "real_time_iterations ({}: one Newton step per cycle, full re-solve as fallback)",
+                    g.real_time_iterations
+                ),
+                format!(
                     "tail ({}: see --tail)",
                     format!("{:?}", g.tail).to_lowercase()
                 ),

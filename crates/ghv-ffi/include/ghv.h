@@ -140,6 +140,9 @@ typedef struct ghv_config {
   uint32_t max_nodes;
   // Tail law, a `ghv_tail` value.
   int32_t tail;
+  // 1: real-time iterations (one Newton step per cycle, the full re-solve when the
+  // convergence monitor refuses it); 0 (default): full re-solves.
+  int32_t real_time_iterations;
 } ghv_config;
 
 // The truth models of `ghv_sim` (the dispersions of `ghv simulate`'s `[truth]`), no wind.

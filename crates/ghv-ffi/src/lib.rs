@@ -146,6 +146,9 @@ pub struct ghv_config {
     pub max_nodes: u32,
     /// Tail law, a `ghv_tail` value.
     pub tail: i32,
+    /// 1: real-time iterations (one Newton step per cycle, the full re-solve when the
+    /// convergence monitor refuses it); 0 (default): full re-solves.
+    pub real_time_iterations: i32,
 }
 
 /// The truth models of `ghv_sim` (the dispersions of `ghv simulate`'s `[truth]`), no wind.
@@ -295,6 +298,7 @@ impl From<&GuidanceConfig> for ghv_config {
                 TailMode::Speed => ghv_tail::GHV_TAIL_SPEED as i32,
                 TailMode::Time => ghv_tail::GHV_TAIL_TIME as i32,
             },
+            real_time_iterations: c.real_time_iterations as i32,
         }
     }
 }
@@ -341,6 +345,7 @@ impl ghv_config {
             qbar_lookahead_s: self.qbar_lookahead_s,
             throttle_min: self.throttle_min,
             max_cycle_iterations: self.max_cycle_iterations as usize,
+            real_time_iterations: flag(self.real_time_iterations)?,
             tail,
         };
         c.validate().map_err(|_| GHV_ERR_CONFIG)?;

@@ -20,6 +20,9 @@ pub const CAP: usize = MAX_INTERVALS + 1;
 /// Default grid: M = 100 intervals, as in the dissertation.
 pub const DEFAULT_INTERVALS: usize = 100;
 
+/// Default of [`GuidanceConfig::real_time_iterations`].
+pub const REAL_TIME_ITERATIONS: bool = false;
+
 /// Default of [`GuidanceConfig::max_cycle_iterations`].
 pub const CYCLE_ITERATIONS: usize = 60;
 
@@ -123,6 +126,9 @@ pub struct GuidanceConfig {
     pub throttle_min: f64,
     /// Newton iterations one guidance cycle may spend over all its re-plan attempts.
     pub max_cycle_iterations: usize,
+    /// Real-time iterations: one Newton step per cycle on the moved plan, flown when the
+    /// convergence monitor accepts it, else the full warm re-solve (see `Guidance::replan`).
+    pub real_time_iterations: bool,
     /// How the last plan is flown when no re-plan runs.
     pub tail: TailMode,
 }
@@ -156,6 +162,7 @@ impl Default for GuidanceConfig {
             qbar_lookahead_s: 5.0,
             throttle_min: 0.1,
             max_cycle_iterations: CYCLE_ITERATIONS,
+            real_time_iterations: REAL_TIME_ITERATIONS,
             tail: TailMode::Track,
         }
     }

@@ -57,6 +57,12 @@ pub const RETRY_NEWTON_ITERATIONS: usize = 10;
 /// A line-search stall at or below this `max |E|` (nondimensional) is accepted as converged.
 pub const ACCEPT_RESIDUAL: f64 = 1e-7;
 
+/// Real-time iterations: the one Newton step's plan is flown when its `max |E|` is at most
+/// this (nondimensional)...
+pub const RTI_ACCEPT_RESIDUAL: f64 = 1e-5;
+/// ...and at most this fraction of the moved plan's `max |E|` (the step contracts).
+pub const RTI_CONTRACTION: f64 = 0.5;
+
 /// Natural frequency of the tail tracker (rad/s).
 pub const TRACK_OMEGA_RAD_S: f64 = 0.4;
 /// Damping ratio of the tail tracker.
@@ -678,6 +684,14 @@ impl Guidance {
     /// (free final time, at most [`CONTINUATION_STEPS`] steps of at most
     /// [`RETRY_NEWTON_ITERATIONS`] iterations). All attempts together spend at most
     /// `max_cycle_iterations` Newton iterations: the cycle's budget, and the worst case.
+    ///
+    /// With `real_time_iterations` a cycle first takes one Newton step (fresh Jacobian) of the
+    /// main attempt on the moved plan and flies it when the convergence monitor accepts it:
+    /// `max |E|` after the step at most [`RTI_ACCEPT_RESIDUAL`] and at most [`RTI_CONTRACTION`]
+    /// times the moved plan's. Otherwise the attempts above run from the moved plan again (the
+    /// step's iteration counts against the budget). Off by default: on the guidance validation
+    /// it halves the nominal loop's Newton iterations but loses up to 8.8 lb and adds failed
+    /// cycles under the density sinusoid (README, closed-loop table).
     pub fn replan(&mut self, nav: &NavState) -> CycleInfo {
         let t = nav.t_s;
         let x = match self.accept(nav) {
@@ -744,6 +758,41 @@ impl Guidance {
         Ok(())
     }
 
+    /// The OCP settings of a re-plan attempt.
+    fn replan_settings(&self, search: ControlSearch, free: bool) -> OcpSettings {
+        let mut settings = self.settings;
+        settings.free_final_time = free;
+        settings.control_search = search;
+        settings
+    }
+
+    /// The real-time iteration: the warm start and one solve with `newton` (one iteration);
+    /// `None` when the warm start or the solve could not run.
+    fn one_step(
+        &mut self,
+        t_s: f64,
+        x: &[f64; 7],
+        free: bool,
+        search: ControlSearch,
+        to_go_s: f64,
+        newton: &BvpSettings<NY>,
+    ) -> Option<ghv_core::bvp::BvpReport> {
+        self.warm_start(t_s, free, to_go_s).ok()?;
+        let a = Ascent {
+            models: self.models.models(),
+            env: self.env,
+            x0: *x,
+            target: self.target,
+            settings: self.replan_settings(search, free),
+            fixed_tf: if free {
+                0.0
+            } else {
+                self.env.scales.time(to_go_s)
+            },
+        };
+        self.ws.solve(&a, newton).ok()
+    }
+
     /// The attempts of [`Guidance::replan`]; a converged plan is left in the idle buffer.
     fn attempts(&mut self, t_s: f64, x: &[f64; 7], free: bool, to_go_s: f64) -> ReplanResult {
         let mut total = 0usize;
@@ -781,6 +830,35 @@ impl Guidance {
         };
         let budget = self.cfg.max_cycle_iterations;
         let idle = 1 - self.active;
+        if self.cfg.real_time_iterations {
+            // One Newton step (fresh Jacobian) of the main attempt on the moved plan; the
+            // convergence monitor flies it only when it contracts to RTI_ACCEPT_RESIDUAL, else
+            // the full warm re-solve below runs from the moved plan again.
+            let (search, free_i, _, _) = attempts[0];
+            let one = BvpSettings {
+                max_iterations: 1,
+                chord_iterations: 0,
+                ..warm_bvp_settings()
+            };
+            if let Some(r) = self.one_step(t_s, x, free_i, search, to_go_s, &one) {
+                total += r.iterations;
+                let r0 = r.history().first().copied().unwrap_or(f64::INFINITY);
+                let ok = r.converged()
+                    || (r.status == BvpStatus::MaxIterations
+                        && r.residual <= RTI_ACCEPT_RESIDUAL
+                        && r.residual <= RTI_CONTRACTION * r0);
+                if ok {
+                    let settings = self.replan_settings(search, free_i);
+                    let models = self.models.models();
+                    if self.plans[idle]
+                        .fill(&models, &self.env, &settings, &self.ws, t_s)
+                        .is_ok()
+                    {
+                        return Ok((total, Attempt::Main, r.residual));
+                    }
+                }
+            }
+        }
         // Chord iterations: the first Jacobian's factorization reused while the residual falls.
         let mut newton = warm_bvp_settings();
         for &(search, free_i, cap, attempt) in attempts.iter() {
@@ -790,9 +868,7 @@ impl Guidance {
             }
             self.warm_start(t_s, free_i, to_go_s)
                 .map_err(|e| (CycleOutcome::Model(e), total, f64::INFINITY))?;
-            let mut settings = self.settings;
-            settings.free_final_time = free_i;
-            settings.control_search = search;
+            let settings = self.replan_settings(search, free_i);
             let a = Ascent {
                 models: self.models.models(),
                 env: self.env,

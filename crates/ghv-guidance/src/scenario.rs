@@ -188,6 +188,9 @@ pub struct GuidanceSpec {
     pub throttle_min: f64,
     /// Newton iterations one guidance cycle may spend over all its re-plan attempts.
     pub max_cycle_iterations: usize,
+    /// Real-time iterations: one Newton step per cycle, the full re-solve when the convergence
+    /// monitor refuses it.
+    pub real_time_iterations: bool,
     /// How the last plan is flown when no re-plan runs: "track" (default), "speed" or "time"
     /// (the literal Sec. 7.2 rule; see `config::TailMode`).
     pub tail: crate::config::TailMode,
@@ -204,6 +207,7 @@ impl Default for GuidanceSpec {
             qbar_lookahead_s: 5.0,
             throttle_min: 0.1,
             max_cycle_iterations: crate::config::CYCLE_ITERATIONS,
+            real_time_iterations: crate::config::REAL_TIME_ITERATIONS,
             tail: crate::config::TailMode::Track,
         }
     }
@@ -431,6 +435,7 @@ impl Scenario {
             qbar_lookahead_s: g.qbar_lookahead_s,
             throttle_min: g.throttle_min,
             max_cycle_iterations: g.max_cycle_iterations,
+            real_time_iterations: g.real_time_iterations,
             tail: g.tail,
         };
         cfg.validate()?;
