@@ -354,7 +354,10 @@ fn exit_help(c: Cmd, named: bool) -> &'static str {
     match (c, named) {
         (Cmd::Solve, false) => concat!(
             "  0  converged\n",
-            "  1  the solve failed (the reason on stderr) or the CSV file could not be written\n",
+            "  1  the solve failed (the reason on stderr; with --json also a JSON object on stdout: converged\n",
+            "     false, status, message and, for a target refused as unreachable before the solve\n",
+            "     (status Infeasible), the condition that fails and by how much) or the CSV file could not\n",
+            "     be written\n",
             "  2  invalid scenario (the message names the key) or usage\n",
         ),
         (Cmd::Solve, true) => "  solve: 0 converged, 1 the solve failed or the CSV file could not be written, 2 invalid\n         scenario or usage\n",
@@ -587,6 +590,13 @@ fn solve(opts: &Opts) -> ExitCode {
         ),
         Err(e) => {
             eprintln!("ghv: {e}");
+            // --json: the failure as one JSON object too (an infeasible target with its
+            // condition and numbers).
+            if let (true, Some(f)) = (opts.json, e.failure()) {
+                if let Ok(s) = serde_json::to_string(&f) {
+                    println!("{s}");
+                }
+            }
             let invalid = matches!(e, PlanError::Scenario(_));
             ExitCode::from(if invalid { 2 } else { 1 })
         }

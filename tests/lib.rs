@@ -12,4 +12,5 @@ mod ascent;
 mod campaign;
 mod docs;
 mod envelope;
+mod feasibility;
 mod guidance;

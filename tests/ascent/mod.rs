@@ -1170,7 +1170,7 @@ fn gap_200kft_16k_alpha_bound_from_75kft() {
 
 // ---------------------------------------------------------------------------------------------
 // The command line on a solve: converged nominal exits 0 with the JSON contract; an unreachable
-// target fails cleanly with exit 1 within a cap.
+// target is refused before the solve with exit 1 and the condition it fails.
 // ---------------------------------------------------------------------------------------------
 
 /// `ghv solve --json` on the nominal case: exit 0 and the contract's keys.
@@ -1228,47 +1228,33 @@ fn cli_nominal_json() {
     );
 }
 
-/// A target the engine cannot reach (26,000 ft/s: beyond the scramjet model's Mach range at
-/// 130,000 ft) fails with exit 1 and a one-line reason, within a cap (no hang). (400,000 ft is
-/// no such target: the solver reaches it by a zoom climb, 209 s, 226,289 lb.)
+/// A target beyond the models' reach (26,000 ft/s at 130,000 ft: Mach at least 24.10 there,
+/// GHAME's range ends at 24) is refused before the solve (`ghv_core::ocp::check_reachable`;
+/// it used to fail after ~20 s of continuation): exit 1 and a one-line reason naming the
+/// condition; with `--json` also one JSON object on stdout with the condition and its numbers.
+/// (400,000 ft is no such target: the solver reaches it by a zoom climb, 209 s, 226,289 lb.)
 #[test]
-#[ignore = "failing solve through the CLI (up to a few minutes)"]
 fn cli_unreachable_target_exits_1() {
     let p = temp_toml("unreachable", "[target]\nspeed_ft_s = 26000.0\n");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(["solve", p.to_str().unwrap()])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("spawn ghv");
     let t0 = std::time::Instant::now();
-    let cap = std::time::Duration::from_secs(300);
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait") {
-            break st;
-        }
-        if t0.elapsed() > cap {
-            let _ = child.kill();
-            let _ = child.wait();
-            let _ = std::fs::remove_file(&p);
-            panic!("ghv solve of an unreachable target still running after {cap:?}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    };
-    let out = child.wait_with_output().expect("output");
+    let (code, stdout, stderr) = run_ghv(&["solve", p.to_str().unwrap(), "--json"]);
     let _ = std::fs::remove_file(&p);
-    let stderr = String::from_utf8_lossy(&out.stderr);
     eprintln!(
-        "[cli] unreachable target: {:?} after {:.1} s: {stderr}",
-        status.code(),
+        "[cli] unreachable target: {code:?} after {:.2} s: {stderr}",
         t0.elapsed().as_secs_f64()
     );
-    assert_eq!(status.code(), Some(1), "stderr: {stderr}");
+    assert_eq!(code, Some(1), "stderr: {stderr}");
     assert!(
-        stderr.contains("solve failed"),
+        stderr.contains("solve failed: infeasible target (target_mach)") && stderr.contains("Mach"),
         "reason on stderr: {stderr}"
     );
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!(v["converged"], serde_json::Value::Bool(false));
+    assert_eq!(v["status"], "Infeasible");
+    assert_eq!(v["infeasible"]["condition"], "target_mach");
+    assert_eq!(v["infeasible"]["max_mach"].as_f64(), Some(24.0));
+    assert!(v["infeasible"]["mach"].as_f64().unwrap() > 24.09);
 }
 
 // ---------------------------------------------------------------------------------------------

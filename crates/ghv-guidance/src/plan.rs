@@ -8,8 +8,9 @@ use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
-    cold_start, goal_eps_roll, optimal_control, solve_cold, split, AscentWorkspace, ColdPath,
-    ColdStartReport, ColdStartSettings, ContinuationSettings, OcpSettings, Params, I_TF,
+    check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
+    AscentWorkspace, ColdPath, ColdStartReport, ColdStartSettings, ContinuationSettings,
+    FeasibilitySettings, Infeasibility, OcpSettings, Params, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -36,8 +37,53 @@ pub enum PlanError {
         /// empty when only the Newton status is known.
         reason: String,
     },
+    /// The target fails a necessary condition of reachability (`ghv_core::ocp::check_reachable`):
+    /// refused before any continuation (exit code 1).
+    Infeasible(Infeasibility),
     /// A model or input error met during the solve.
     Model(ghv_core::Error),
+}
+
+/// A failed solve as `ghv solve --json` prints it: `converged` false, the status
+/// (`Infeasible`, or the Newton status of the last solve), the one-line message and, for an
+/// infeasible target, the condition and its numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct Failure {
+    /// Always false.
+    pub converged: bool,
+    /// "Infeasible", "ModelError" or the Newton status of the last solve.
+    pub status: String,
+    /// The message of the error (the CLI's stderr line).
+    pub message: String,
+    /// The condition an infeasible target fails, with its numbers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub infeasible: Option<Infeasibility>,
+    /// How far the infeasible target is beyond the condition's bound (ft/s of target speed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excess_ft_s: Option<f64>,
+}
+
+impl PlanError {
+    /// The failure record of a solve error (`None` for an invalid scenario, which is no solve).
+    pub fn failure(&self) -> Option<Failure> {
+        let status = match self {
+            PlanError::Scenario(_) => return None,
+            PlanError::NotConverged { status, .. } => status.clone(),
+            PlanError::Infeasible(_) => "Infeasible".into(),
+            PlanError::Model(_) => "ModelError".into(),
+        };
+        let why = match self {
+            PlanError::Infeasible(i) => Some(*i),
+            _ => None,
+        };
+        Some(Failure {
+            converged: false,
+            status,
+            message: self.to_string(),
+            infeasible: why,
+            excess_ft_s: why.map(|i| i.excess_ft_s()),
+        })
+    }
 }
 
 impl From<&ColdStartReport> for PlanError {
@@ -79,6 +125,9 @@ impl fmt::Display for PlanError {
                     "solve failed: status {status}{why} after {iterations} Newton iterations; continuation \"{link}\" reached {:.1} %",
                     100.0 * reached
                 )
+            }
+            PlanError::Infeasible(why) => {
+                write!(f, "solve failed: infeasible target ({}): {why}", why.name())
             }
             PlanError::Model(e) => write!(f, "solve failed: {e}"),
         }
@@ -217,6 +266,17 @@ impl Planner {
         let (goal, scales) = scenario_params(sc)?;
         let m = sc.solver.intervals();
         let base = OcpSettings::for_models(&self.models.models());
+        // Necessary conditions first (milliseconds): a target no solution can reach is refused
+        // with the condition and its margin instead of a failed continuation.
+        let reach = check_reachable(
+            &self.models.models(),
+            base.throttle,
+            &goal,
+            &FeasibilitySettings::default(),
+        )?;
+        if let Some(why) = reach.verdict {
+            return Err(PlanError::Infeasible(why));
+        }
         let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
             Some((w, wp)) => {
                 // Without an explicit grid a warm start keeps the previous solution's (which

@@ -23,6 +23,17 @@ create_exception!(
 );
 create_exception!(
     ghv,
+    InfeasibleError,
+    ConvergenceError,
+    "A target refused before the solve: it fails a necessary condition of reachability.\n\n\
+     `condition` names it (`target_mach`: the target's Mach number is beyond the models'; \
+     `thrust_drag`: beyond the speed where thrust can beat drag, the energy bound), \
+     `target_speed_ft_s` and `max_speed_ft_s` are the target's speed and the bound's, \
+     `excess_ft_s` their difference. `status` is \"Infeasible\", `iterations` 0, `link` \"\" and \
+     `reached` 0 (as a `ConvergenceError`)."
+);
+create_exception!(
+    ghv,
     SimulationError,
     PyRuntimeError,
     "A simulation that could not complete its flight (a truth model left its envelope, ...).\n\n\
@@ -124,6 +135,34 @@ impl From<Error> for PyErr {
                 let err = ScenarioError::new_err(s.to_string());
                 let key = Python::attach(|py| obj(py, s.key.clone()));
                 with_attrs(err, &[("key", key)])
+            }
+            Error::Plan(ghv_guidance::PlanError::Infeasible(why)) => {
+                let msg = ghv_guidance::PlanError::Infeasible(why).to_string();
+                let (target, max) = match why {
+                    ghv_core::ocp::Infeasibility::TargetMach {
+                        target_speed_ft_s,
+                        max_speed_ft_s,
+                        ..
+                    }
+                    | ghv_core::ocp::Infeasibility::ThrustDrag {
+                        target_speed_ft_s,
+                        max_speed_ft_s,
+                        ..
+                    } => (target_speed_ft_s, max_speed_ft_s),
+                };
+                let attrs = Python::attach(|py| {
+                    [
+                        ("status", obj(py, "Infeasible")),
+                        ("iterations", obj(py, 0usize)),
+                        ("link", obj(py, "")),
+                        ("reached", obj(py, 0.0)),
+                        ("condition", obj(py, why.name())),
+                        ("target_speed_ft_s", obj(py, target)),
+                        ("max_speed_ft_s", obj(py, max)),
+                        ("excess_ft_s", obj(py, why.excess_ft_s())),
+                    ]
+                });
+                with_attrs(InfeasibleError::new_err(msg), &attrs)
             }
             Error::Plan(p) => {
                 let msg = p.to_string();

@@ -25,6 +25,7 @@ fn _ghv(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ConvergenceError",
         py.get_type::<errors::ConvergenceError>(),
     )?;
+    m.add("InfeasibleError", py.get_type::<errors::InfeasibleError>())?;
     m.add("ModelError", py.get_type::<errors::ModelError>())?;
     m.add("SimulationError", py.get_type::<errors::SimulationError>())?;
     m.add_class::<scenario::Scenario>()?;

@@ -179,6 +179,23 @@ def test_failed_solve_raises_convergence_error_and_releases_the_gil():
     assert ticks > 0.2 * elapsed / 0.005, (ticks, elapsed)
 
 
+def test_target_beyond_the_models_is_refused_with_the_reason():
+    # 26,000 ft/s at 130,000 ft: Mach at least 24.10 at the target (GHAME's range ends at 24),
+    # refused before the solve (it used to fail after ~20 s of continuation).
+    t0 = time.perf_counter()
+    with pytest.raises(ghv.InfeasibleError) as info:
+        ghv.solve(ghv.Scenario(name="beyond Mach 24", target_speed_ft_s=26_000.0))
+    print(f"\nrefused in {1e3 * (time.perf_counter() - t0):.1f} ms: {info.value}")
+    e = info.value
+    assert isinstance(e, ghv.ConvergenceError) and isinstance(e, RuntimeError)
+    assert e.status == "Infeasible" and e.iterations == 0 and e.reached == 0.0
+    assert e.condition == "target_mach"
+    assert e.target_speed_ft_s == pytest.approx(26_000.0)
+    assert e.max_speed_ft_s == pytest.approx(25_896.0, abs=1.0)
+    assert e.excess_ft_s == pytest.approx(e.target_speed_ft_s - e.max_speed_ft_s)
+    assert "infeasible target (target_mach)" in str(e) and "Mach" in str(e)
+
+
 # Table 7.1 (Murillo 2010; rotating Earth, no wind, to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg):
 # initial altitude (ft), final weight (lb).
 TABLE_7_1 = [

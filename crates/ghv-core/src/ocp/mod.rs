@@ -26,6 +26,8 @@
 //! - `params.rs`: the scenario parameters a continuation moves between (`Params`);
 //! - `workspace.rs`: the caller-owned `AscentWorkspace` (the Newton solve, loading a solution,
 //!   resampling);
+//! - `feasibility.rs`: necessary conditions of reachability checked before a solve
+//!   (`check_reachable`, `Infeasibility`);
 //! - `continuation.rs`: the continuation driver (`ContinuationSettings`, `ContinuationStatus`);
 //! - `cold_start.rs`: the chain of continuations from nothing (`ColdStartLink`,
 //!   `ColdStartSettings`, `ColdStartStatus`);
@@ -40,6 +42,7 @@ pub mod seed;
 
 mod cold_start;
 mod continuation;
+mod feasibility;
 mod params;
 mod problem;
 mod secant;
@@ -57,6 +60,7 @@ pub use cold_start::{
 };
 pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus};
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
+pub use feasibility::{check_reachable, FeasibilitySettings, Infeasibility, Reachability};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};

@@ -384,6 +384,10 @@ impl Aerodynamics for GhameAero {
         alpha_range_rad()
     }
 
+    fn mach_range(&self) -> (f64, f64) {
+        (MACH_MIN, MACH_MAX)
+    }
+
     fn coefficients(&self, mach: f64, alpha_rad: f64) -> Result<AeroSample, Error> {
         let (m, a) = self.check(mach, alpha_rad)?;
         let [cl, cd, ca, cn] = self
@@ -499,6 +503,10 @@ fn split_throttle(j: &Jet<5>) -> (Jet<4>, f64) {
 impl Engine for GhameEngine {
     fn max_throttle(&self) -> f64 {
         MAX_THROTTLE
+    }
+
+    fn mach_range(&self) -> (f64, f64) {
+        (MACH_MIN, MACH_MAX)
     }
 
     fn sample(

@@ -66,6 +66,12 @@ pub trait Aerodynamics {
     /// defined on, and the widest bounds an optimal control problem may use.
     fn alpha_range(&self) -> (f64, f64);
 
+    /// The Mach range `(min, max)` the coefficients are defined on (evaluations outside it are
+    /// errors); unbounded by default.
+    fn mach_range(&self) -> (f64, f64) {
+        (0.0, f64::INFINITY)
+    }
+
     /// Coefficients with first and second partials in (Mach, alpha [rad]), in that order.
     fn coefficients(&self, mach: f64, alpha_rad: f64) -> Result<AeroSample, Error>;
 
@@ -129,6 +135,12 @@ impl EngineSample {
 pub trait Engine {
     /// Largest throttle setting accepted (the smallest is 0).
     fn max_throttle(&self) -> f64;
+
+    /// The Mach range `(min, max)` the engine model is defined on (evaluations outside it are
+    /// errors); unbounded by default.
+    fn mach_range(&self) -> (f64, f64) {
+        (0.0, f64::INFINITY)
+    }
 
     /// Thrust, Isp and fuel flow with partials in (density, relative speed, Mach, alpha [rad]),
     /// see [`EngineSample`]; `throttle` is a plain input in `[0, max_throttle]`.

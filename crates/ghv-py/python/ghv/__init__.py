@@ -19,6 +19,7 @@ from ghv import models
 from ghv._ghv import (
     MAX_INTERVALS,
     ConvergenceError,
+    InfeasibleError,
     ModelError,
     Scenario,
     ScenarioError,
@@ -35,6 +36,7 @@ from ghv.plot import plot
 __all__ = [
     "MAX_INTERVALS",
     "ConvergenceError",
+    "InfeasibleError",
     "ModelError",
     "Scenario",
     "ScenarioError",

@@ -26,6 +26,15 @@ class ConvergenceError(RuntimeError):
     link: str
     reached: float
 
+class InfeasibleError(ConvergenceError):
+    """A target refused before the solve: it fails a necessary condition of reachability
+    (``condition``: ``target_mach`` or ``thrust_drag``; ``status`` is ``"Infeasible"``)."""
+
+    condition: str
+    target_speed_ft_s: float
+    max_speed_ft_s: float
+    excess_ft_s: float
+
 class SimulationError(RuntimeError):
     """A simulation that could not complete its flight (a truth model left its envelope, ...)."""
 
