@@ -13,4 +13,5 @@ mod campaign;
 mod docs;
 mod envelope;
 mod feasibility;
+mod grid;
 mod guidance;

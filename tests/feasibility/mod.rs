@@ -24,7 +24,7 @@ fn verdict(sc: &Scenario) -> Option<Infeasibility> {
 /// The tabled cases: Sec. 7.1.1 (planar), Table 7.1 (nine initial altitudes), Tables 7.2-7.4
 /// (three series of eight final altitudes), Table 7.5 and the alpha bound across the range
 /// (8.5 deg).
-fn tabled() -> Vec<Scenario> {
+pub fn tabled() -> Vec<Scenario> {
     let mut v = Vec::new();
     let mut planar = scenario(76_000.0, 130_000.0, 14_000.0, None);
     planar.earth.rotating = false;

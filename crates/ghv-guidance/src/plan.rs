@@ -10,7 +10,7 @@ use ghv_core::frames;
 use ghv_core::ocp::{
     check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
     AscentWorkspace, ColdPath, ColdStartReport, ColdStartSettings, ContinuationSettings,
-    FeasibilitySettings, Infeasibility, OcpSettings, Params, I_TF,
+    FeasibilitySettings, Grid, Infeasibility, OcpSettings, Params, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -229,6 +229,9 @@ pub struct Solution {
     /// The scenario parameters solved (nondimensional).
     #[serde(skip)]
     pub params: Option<Params>,
+    /// Where the nodes lie in scaled time.
+    #[serde(skip)]
+    pub grid: Grid,
 }
 
 /// Owns the models and the workspace; reuse it for many solves.
@@ -240,6 +243,9 @@ pub struct Planner {
     pub continuation: ContinuationSettings,
     /// Print every continuation step to stderr.
     pub verbose: bool,
+    /// Where the nodes lie in scaled time (the grid stays fixed for a solve and its
+    /// refinements; `Grid::Uniform` by default).
+    pub grid: Grid,
 }
 
 impl Default for Planner {
@@ -256,6 +262,7 @@ impl Planner {
             models: ModelSet::default(),
             continuation: ContinuationSettings::default(),
             verbose: false,
+            grid: Grid::Uniform,
         }
     }
 
@@ -295,7 +302,8 @@ impl Planner {
                 let mut grid = m;
                 let mut its = 0;
                 let c = loop {
-                    self.ws.load(&w.nodes, None, grid)?;
+                    self.ws.grid = self.grid;
+                    self.ws.load_on(&w.nodes, None, w.grid, grid)?;
                     let models = self.models.models();
                     let mut c = self.ws.continuation(
                         |s| {
@@ -331,6 +339,8 @@ impl Planner {
                 };
                 let models = self.models.models();
                 let verbose = self.verbose;
+                // The stored solution is loaded onto this grid (`AscentWorkspace::load`).
+                self.ws.grid = self.grid;
                 let (r, path, sym) = solve_cold(
                     &mut self.ws,
                     models,
@@ -434,7 +444,10 @@ impl Planner {
         let mut max_dh: f64 = 0.0;
         let mut roll_hint = 0.0;
         for (k, y) in nodes.iter().enumerate() {
-            let t = tf * k as f64 / m as f64;
+            let t = match self.ws.grid {
+                Grid::Uniform => tf * k as f64 / m as f64,
+                g => tf * g.node_time(k, m),
+            };
             let (x, p) = split(y);
             let sol = optimal_control(&models, &env, &settings, &x, &p, roll_hint)?;
             roll_hint = sol.roll;
@@ -514,6 +527,7 @@ impl Planner {
             histories: h,
             nodes,
             params: Some(*goal),
+            grid: self.ws.grid,
         })
     }
 }

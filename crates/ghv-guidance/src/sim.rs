@@ -172,6 +172,9 @@ impl Nominal {
         let wind = load_wind(&sc.guidance.wind, GUIDANCE_CSV, "guidance.wind")?;
         let mut planner = Planner::new();
         planner.models.wind = wind.clone();
+        // The guidance loads the plan's nodes as uniform-grid nodes and flies its controls at
+        // uniform midpoint times (`flight_plan`): plan it on that grid whatever the default.
+        planner.grid = ghv_core::ocp::Grid::Uniform;
         let solution = planner.solve(sc, None)?;
         Ok(Self {
             solution,

@@ -75,7 +75,10 @@ pub struct ContinuationSettings {
     pub min_step: f64,
     /// Largest step.
     pub max_step: f64,
-    /// Cap on accepted plus rejected steps.
+    /// Cap on accepted plus rejected steps. With `newton.max_iterations` it bounds the work of
+    /// one continuation whatever `max_newton_iterations` says: at most `(max_steps + 1) *
+    /// newton.max_iterations` Newton iterations (the one is the global-search polish after a
+    /// local fallback; 61 x 15 = 915 by default, ~10-25 ms each at M = 100 on a 2-core machine).
     pub max_steps: usize,
     /// Double the step after a solve that took at most this many iterations.
     pub easy_iterations: usize,

@@ -16,6 +16,7 @@
 //!
 //! # Layout
 //! One stage per file, imports running one way (each file uses only those above it):
+//! - `grid.rs`: where the nodes lie in scaled time (`Grid`: uniform or graded);
 //! - `settings.rs`: `OcpSettings`, the vehicle's `Envelope` (from the models) and the control
 //!   search's `ControlSearchSettings`;
 //! - [`control`]: the optimal control at one point;
@@ -43,6 +44,7 @@ pub mod seed;
 mod cold_start;
 mod continuation;
 mod feasibility;
+mod grid;
 mod params;
 mod problem;
 mod secant;
@@ -61,6 +63,7 @@ pub use cold_start::{
 pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus};
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
 pub use feasibility::{check_reachable, FeasibilitySettings, Infeasibility, Reachability};
+pub use grid::{GradedGrid, Grid};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};

@@ -2,6 +2,7 @@
 //! node) inside the residual and Jacobian evaluations; the Newton settings of the ascent.
 
 use super::control::{local_control, optimal_control, ControlSolution};
+use super::grid::Grid;
 use super::{rhs_at, right_bc, split, Ascent, ControlSearch, Node, NY};
 use crate::bvp::{BvpProblem, BvpSettings};
 use crate::Error;
@@ -16,6 +17,8 @@ pub struct AscentProblem<'a, 'c> {
     pub controls: &'c mut [ControlSolution],
     /// Reference controls the local search starts from (same layout), fixed during a solve.
     pub reference: &'c [ControlSolution],
+    /// Where the nodes lie in scaled time (the BVP's variable is the grid's sigma).
+    pub grid: Grid,
 }
 
 impl AscentProblem<'_, '_> {
@@ -47,19 +50,24 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         7
     }
 
-    fn rhs(&mut self, k: usize, _t: f64, y: &Node, f: &mut Node) -> Result<(), Error> {
+    fn rhs(&mut self, k: usize, t: f64, y: &Node, f: &mut Node) -> Result<(), Error> {
         let ya = arr(y);
         let sol = self.control_at(k, &ya)?;
         let mut out = [0.0; NY];
         rhs_at(&self.ascent, &ya, &sol, &mut out, None)?;
         *f = Node::from_column_slice(&out);
+        // On a graded grid the BVP's variable is sigma with tau = g(sigma): dy/dsigma =
+        // g'(sigma) dy/dtau (`grid.rs`; the uniform grid multiplies by nothing).
+        if let Grid::Graded(_) = self.grid {
+            *f *= self.grid.rate(t);
+        }
         Ok(())
     }
 
     fn rhs_jacobian(
         &mut self,
         k: usize,
-        _t: f64,
+        t: f64,
         y: &Node,
         f: &mut Node,
         j: &mut SMatrix<f64, NY, NY>,
@@ -74,6 +82,11 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
             for c in 0..NY {
                 j[(r, c)] = jac[r][c];
             }
+        }
+        if let Grid::Graded(_) = self.grid {
+            let rate = self.grid.rate(t);
+            *f *= rate;
+            *j *= rate;
         }
         Ok(())
     }

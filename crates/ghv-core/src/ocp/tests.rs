@@ -432,8 +432,8 @@ fn ascent_workspace_memory_bytes_is_its_size_and_formula() {
     assert_eq!(bvp, BvpWorkspace::<NY, CAP>::MEMORY_BYTES);
     assert_eq!(core::mem::size_of::<Node>(), 8 * NY);
     assert_eq!(core::mem::size_of::<ControlSolution>(), 40);
-    assert_eq!(bytes, bvp + 3 * 8 * NY * CAP + 2 * 40 * CAP + 8);
-    assert_eq!(bytes, 12_848 * CAP + 3_696); // 5.16 MB
+    assert_eq!(bytes, bvp + 3 * 8 * NY * CAP + 2 * 40 * CAP + 8 + 32);
+    assert_eq!(bytes, 12_848 * CAP + 3_728); // 5.16 MB
 }
 
 static mut STATIC_WS: core::mem::MaybeUninit<AscentWorkspace<101>> =

@@ -2,6 +2,7 @@
 //! solution into it and resampling it onto another grid or time window.
 
 use super::control::{wrap, ControlSolution};
+use super::grid::Grid;
 use super::problem::AscentProblem;
 use super::{Ascent, Node, I_TF, NY};
 use crate::bvp::{BvpReport, BvpSettings, BvpWorkspace};
@@ -13,8 +14,9 @@ use core::mem::MaybeUninit;
 /// # Memory
 /// The BVP workspace ([`BvpWorkspace::MEMORY_BYTES`]: `8 CAP (4*19^2 + 5*19) + 8 (19^2 + 5*19)
 /// + 40` bytes), three node arrays (`nodes` and the two of `prev`: 152 bytes a node), two
-/// control arrays (`controls`, `reference`: 40 bytes an entry) of `CAP` entries and `m`:
-/// `12,848 CAP + 3,696` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.16 MB for `CAP = 401`.
+/// control arrays (`controls`, `reference`: 40 bytes an entry) of `CAP` entries, `m` and the
+/// grid (32 bytes): `12,848 CAP + 3,728` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.16 MB for
+/// `CAP = 401`.
 /// Build it once: [`AscentWorkspace::new_boxed`] (std) or [`AscentWorkspace::init_in`] in
 /// caller memory (a `static`, no std); nothing is allocated afterwards.
 pub struct AscentWorkspace<const CAP: usize> {
@@ -30,6 +32,9 @@ pub struct AscentWorkspace<const CAP: usize> {
     pub(super) prev: [[Node; CAP]; 2],
     /// Grid intervals M in use.
     pub m: usize,
+    /// Where the nodes lie in scaled time: the grid of the current nodes and of every solve on
+    /// them (set it before loading; [`AscentWorkspace::set_grid`] moves loaded nodes onto another).
+    pub grid: Grid,
 }
 
 impl<const CAP: usize> AscentWorkspace<CAP> {
@@ -86,6 +91,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         }
         let mut prob = AscentProblem {
             ascent: *ascent,
+            grid: self.grid,
             controls: &mut self.controls[..=m],
             reference: &self.reference[..=m],
         };
@@ -93,11 +99,12 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             .solve(&mut prob, 0.0, 1.0, &mut self.nodes[..=m], settings)
     }
 
-    /// Loads a solution on `nodes.len() - 1` intervals (node vectors, e.g. a previous plan's or
-    /// the stored seed's) and puts it on `m` intervals ([`AscentWorkspace::resample`] from
-    /// t = 0 when the grids differ). With `controls` (one per interval then the final node's)
-    /// they become the controls and the reference of the local search; without, the
-    /// workspace's controls stay as they are (the last solve's: roll hints only).
+    /// Loads a solution on `nodes.len() - 1` intervals of the uniform grid (node vectors, e.g. a
+    /// previous plan's or the stored seed's) and puts it on `m` intervals of the workspace's
+    /// grid ([`AscentWorkspace::resample`] from t = 0 when the grids differ). With `controls`
+    /// (one per interval then the final node's) they become the controls and the reference of
+    /// the local search; without, the workspace's controls stay as they are (the last solve's:
+    /// roll hints only).
     pub fn load<N>(
         &mut self,
         nodes: &[N],
@@ -107,6 +114,23 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
     where
         N: Copy + Into<Node>,
     {
+        self.load_on(nodes, controls, Grid::Uniform, m)
+    }
+
+    /// [`AscentWorkspace::load`] of nodes that lie on grid `from` (e.g. a previous solution on
+    /// a graded grid).
+    pub fn load_on<N>(
+        &mut self,
+        nodes: &[N],
+        controls: Option<&[ControlSolution]>,
+        from: Grid,
+        m: usize,
+    ) -> Result<(), Error>
+    where
+        N: Copy + Into<Node>,
+    {
+        from.validate()?;
+        self.grid.validate()?;
         let m_old = nodes.len().saturating_sub(1);
         if m_old == 0 {
             return Err(Error::Invalid {
@@ -135,9 +159,22 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             self.reference[..=m_old].copy_from_slice(c);
         }
         self.m = m_old;
-        if m != m_old {
-            self.resample(m, 0.0)?;
+        let to = self.grid;
+        self.grid = from;
+        if m != m_old || from != to {
+            self.resample_onto(m, 0.0, to)?;
         }
+        Ok(())
+    }
+
+    /// Moves the current solution onto grid `grid` (same intervals, linear interpolation in
+    /// time as [`AscentWorkspace::resample`]); nothing when it is already there.
+    pub fn set_grid(&mut self, grid: Grid) -> Result<(), Error> {
+        grid.validate()?;
+        if grid != self.grid && self.m > 0 {
+            self.resample_onto(self.m, 0.0, grid)?;
+        }
+        self.grid = grid;
         Ok(())
     }
 
@@ -148,7 +185,16 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
     /// The final time of the new nodes is `tf - t_from`; the controls are interpolated too
     /// and become the reference of the local search.
     pub fn resample(&mut self, m: usize, t_from: f64) -> Result<(), Error> {
+        self.resample_onto(m, t_from, self.grid)
+    }
+
+    /// [`AscentWorkspace::resample`] onto `m` intervals of grid `to` (from the workspace's
+    /// grid, which becomes `to`).
+    pub fn resample_onto(&mut self, m: usize, t_from: f64, to: Grid) -> Result<(), Error> {
         let m_old = self.m;
+        let from = self.grid;
+        // Both uniform: the original arithmetic (bit for bit).
+        let uniform = from == Grid::Uniform && to == Grid::Uniform;
         if m == 0 || m >= CAP || m_old == 0 {
             return Err(Error::Capacity {
                 what: "ascent grid intervals",
@@ -169,19 +215,29 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let old_controls = self.controls;
         let tf_new = tf - t_from;
         for k in 0..=m {
-            let t = t_from + tf_new * k as f64 / m as f64;
-            let pos = (t / tf * m_old as f64).clamp(0.0, m_old as f64);
+            let pos = if uniform {
+                let t = t_from + tf_new * k as f64 / m as f64;
+                t / tf * m_old as f64
+            } else {
+                let t = t_from + tf_new * to.node_time(k, m);
+                from.sigma(t / tf) * m_old as f64
+            };
+            let pos = pos.clamp(0.0, m_old as f64);
             let i = (libm::floor(pos) as usize).min(m_old - 1);
             let w = pos - i as f64;
             self.nodes[k] = self.prev[1][i] * (1.0 - w) + self.prev[1][i + 1] * w;
             self.nodes[k][I_TF] = tf_new;
             // Controls live on interval midpoints (k < m) and the final node (k = m).
-            let tc = if k < m {
-                t_from + tf_new * (k as f64 + 0.5) / m as f64
+            let pc = if k == m {
+                m_old as f64
+            } else if uniform {
+                let tc = t_from + tf_new * (k as f64 + 0.5) / m as f64;
+                tc / tf * m_old as f64 - 0.5
             } else {
-                tf
+                let tc = t_from + tf_new * to.midpoint_time(k, m);
+                from.sigma(tc / tf) * m_old as f64 - 0.5
             };
-            let pc = (tc / tf * m_old as f64 - 0.5).clamp(0.0, (m_old - 1) as f64);
+            let pc = pc.clamp(0.0, (m_old - 1) as f64);
             let j = (libm::floor(pc) as usize).min(m_old - 1);
             let wc = pc - j as f64;
             let (ca, cb) = (old_controls[j], old_controls[(j + 1).min(m_old - 1)]);
@@ -191,6 +247,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             self.controls[k] = if k == m { old_controls[m_old] } else { c };
         }
         self.m = m;
+        self.grid = to;
         self.reference[..=m].copy_from_slice(&self.controls[..=m]);
         Ok(())
     }
