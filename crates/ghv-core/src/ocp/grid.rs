@@ -170,7 +170,8 @@ mod tests {
         let n = Grid::raw(&d, 1.0);
         for (k, h) in steps.iter().enumerate() {
             let mid = g.rate((k as f64 + 0.5) / m as f64);
-            assert!((h * m as f64 - mid).abs() < 2e-3, "{k}: {h} vs {mid}");
+            // The midpoint rule's error, rate'' / (24 M^2) ~ 2.3e-3 at the start (w = 0.04).
+            assert!((h * m as f64 - mid).abs() < 3e-3, "{k}: {h} vs {mid}");
         }
         let e = (-1.0 / d.width).exp();
         assert!((g.rate(0.0) - (1.0 - d.start - d.end * e) / n).abs() < 1e-15);
