@@ -9,9 +9,9 @@ use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
-    cold_start, goal_eps_roll, optimal_control, solve_cold, split, AscentWorkspace, ColdPath,
-    ColdProblem, ColdStage, ColdStartReport, ColdStartSettings, ContinuationSettings, OcpSettings,
-    Params, I_TF,
+    check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
+    AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
+    ContinuationSettings, FeasibilitySettings, Grid, Infeasibility, OcpSettings, Params, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -38,8 +38,53 @@ pub enum PlanError {
         /// empty when only the Newton status is known.
         reason: String,
     },
+    /// The target fails a necessary condition of reachability (`ghv_core::ocp::check_reachable`):
+    /// refused before any continuation (exit code 1).
+    Infeasible(Infeasibility),
     /// A model or input error met during the solve.
     Model(ghv_core::Error),
+}
+
+/// A failed solve as `ghv solve --json` prints it: `converged` false, the status
+/// (`Infeasible`, or the Newton status of the last solve), the one-line message and, for an
+/// infeasible target, the condition and its numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct Failure {
+    /// Always false.
+    pub converged: bool,
+    /// "Infeasible", "ModelError" or the Newton status of the last solve.
+    pub status: String,
+    /// The message of the error (the CLI's stderr line).
+    pub message: String,
+    /// The condition an infeasible target fails, with its numbers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub infeasible: Option<Infeasibility>,
+    /// How far the infeasible target is beyond the condition's bound (ft/s of target speed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excess_ft_s: Option<f64>,
+}
+
+impl PlanError {
+    /// The failure record of a solve error (`None` for an invalid scenario, which is no solve).
+    pub fn failure(&self) -> Option<Failure> {
+        let status = match self {
+            PlanError::Scenario(_) => return None,
+            PlanError::NotConverged { status, .. } => status.clone(),
+            PlanError::Infeasible(_) => "Infeasible".into(),
+            PlanError::Model(_) => "ModelError".into(),
+        };
+        let why = match self {
+            PlanError::Infeasible(i) => Some(*i),
+            _ => None,
+        };
+        Some(Failure {
+            converged: false,
+            status,
+            message: self.to_string(),
+            infeasible: why,
+            excess_ft_s: why.map(|i| i.excess_ft_s()),
+        })
+    }
 }
 
 impl From<&ColdStartReport> for PlanError {
@@ -81,6 +126,9 @@ impl fmt::Display for PlanError {
                     "solve failed: status {status}{why} after {iterations} Newton iterations; continuation \"{link}\" reached {:.1} %",
                     100.0 * reached
                 )
+            }
+            PlanError::Infeasible(why) => {
+                write!(f, "solve failed: infeasible target ({}): {why}", why.name())
             }
             PlanError::Model(e) => write!(f, "solve failed: {e}"),
         }
@@ -186,6 +234,9 @@ pub struct Solution {
     /// The scenario parameters solved (nondimensional).
     #[serde(skip)]
     pub params: Option<Params>,
+    /// Where the nodes lie in scaled time.
+    #[serde(skip)]
+    pub grid: Grid,
 }
 
 /// Derivatives of the final weight (lb) of the optimum with respect to the scenario's inputs
@@ -293,6 +344,8 @@ fn factor_moved(set: &ModelSet, j: usize, e: f64) -> ModelSet {
 /// The sensitivities of the converged solution in `ws` (see [`Sensitivities`] and
 /// `ghv_core::ocp::sensitivity`): explicit terms (P(t0) . dx0/dc, nu . dPsi/dc, the adjoint
 /// integral) plus H_bar dtf/dc, the term of the discrete problem's final-time condition.
+/// The adjoint sum weighs the uniform grid's intervals: on a graded `Planner::grid` the factor
+/// rows are approximate (left for later; scenarios and `ghv simulate` use the uniform grid).
 ///
 /// The initial state x0 is a closed-form function of the interface inputs (position and
 /// velocity from altitude, speed, angles; the Earth-relative conversion; the launch azimuth);
@@ -444,6 +497,9 @@ pub struct Planner {
     pub continuation: ContinuationSettings,
     /// Print every continuation step to stderr.
     pub verbose: bool,
+    /// Where the nodes lie in scaled time (the grid stays fixed for a solve and its
+    /// refinements; `Grid::Uniform` by default).
+    pub grid: Grid,
 }
 
 impl Default for Planner {
@@ -460,6 +516,7 @@ impl Planner {
             models: ModelSet::default(),
             continuation: ContinuationSettings::default(),
             verbose: false,
+            grid: Grid::Uniform,
         }
     }
 
@@ -479,6 +536,17 @@ impl Planner {
         // continues the limit onto it (below).
         let max_roll = sc.constraints.max_roll()?;
         let warm_base = OcpSettings { max_roll, ..base };
+        // Necessary conditions first (milliseconds): a target no solution can reach is refused
+        // with the condition and its margin instead of a failed continuation.
+        let reach = check_reachable(
+            &set.models(),
+            base.throttle,
+            &goal,
+            &FeasibilitySettings::default(),
+        )?;
+        if let Some(why) = reach.verdict {
+            return Err(PlanError::Infeasible(why));
+        }
         let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
             Some((w, wp)) => {
                 // Without an explicit grid a warm start keeps the previous solution's (which
@@ -497,7 +565,8 @@ impl Planner {
                 let mut grid = m;
                 let mut its = 0;
                 let c = loop {
-                    self.ws.load(&w.nodes, None, grid)?;
+                    self.ws.grid = self.grid;
+                    self.ws.load_on(&w.nodes, None, w.grid, grid)?;
                     let models = set.models();
                     let mut c = self.ws.continuation(
                         |s| {
@@ -606,6 +675,8 @@ impl Planner {
                 );
             }
         });
+        // The stored solution is loaded onto this grid (`AscentWorkspace::load`).
+        self.ws.grid = self.grid;
         let (r, path, sym) = solve_cold(&mut self.ws, pb)?;
         if !r.converged() {
             return Err(PlanError::from(&r));
@@ -750,7 +821,10 @@ impl Planner {
         let mut max_dh: f64 = 0.0;
         let mut roll_hint = 0.0;
         for (k, y) in nodes.iter().enumerate() {
-            let t = tf * k as f64 / m as f64;
+            let t = match self.ws.grid {
+                Grid::Uniform => tf * k as f64 / m as f64,
+                g => tf * g.node_time(k, m),
+            };
             let (x, p) = split(y);
             let sol = optimal_control(&models, &env, &settings, &x, &p, roll_hint)?;
             roll_hint = sol.roll;
@@ -831,6 +905,7 @@ impl Planner {
             histories: h,
             nodes,
             params: Some(*goal),
+            grid: self.ws.grid,
         })
     }
 }

@@ -2,6 +2,7 @@
 //! node) inside the residual and Jacobian evaluations; the Newton settings of the ascent.
 
 use super::control::{local_control, optimal_control, ControlSolution};
+use super::grid::Grid;
 use super::{rhs_at, right_bc, split, Ascent, ControlSearch, Node, NY};
 use crate::bvp::{BvpProblem, BvpSettings};
 use crate::Error;
@@ -16,6 +17,8 @@ pub struct AscentProblem<'a, 'c> {
     pub controls: &'c mut [ControlSolution],
     /// Reference controls the local search starts from (same layout), fixed during a solve.
     pub reference: &'c [ControlSolution],
+    /// Where the nodes lie in scaled time (the BVP's variable is the grid's sigma).
+    pub grid: Grid,
 }
 
 impl AscentProblem<'_, '_> {
@@ -40,6 +43,7 @@ impl AscentProblem<'_, '_> {
     /// The right-hand side and its Jacobian at `y` with the optimal control `sol` there.
     fn jacobian_with(
         &self,
+        t: f64,
         y: &[f64; NY],
         sol: &ControlSolution,
         f: &mut Node,
@@ -54,6 +58,12 @@ impl AscentProblem<'_, '_> {
                 j[(r, c)] = jac[r][c];
             }
         }
+        // On a graded grid both scale by g'(sigma), as in `rhs`.
+        if let Grid::Graded(_) = self.grid {
+            let rate = self.grid.rate(t);
+            *f *= rate;
+            *j *= rate;
+        }
         Ok(())
     }
 }
@@ -67,26 +77,31 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         7
     }
 
-    fn rhs(&mut self, k: usize, _t: f64, y: &Node, f: &mut Node) -> Result<(), Error> {
+    fn rhs(&mut self, k: usize, t: f64, y: &Node, f: &mut Node) -> Result<(), Error> {
         let ya = arr(y);
         let sol = self.control_at(k, &ya)?;
         let mut out = [0.0; NY];
         rhs_at(&self.ascent, &ya, &sol, &mut out, None)?;
         *f = Node::from_column_slice(&out);
+        // On a graded grid the BVP's variable is sigma with tau = g(sigma): dy/dsigma =
+        // g'(sigma) dy/dtau (`grid.rs`; the uniform grid multiplies by nothing).
+        if let Grid::Graded(_) = self.grid {
+            *f *= self.grid.rate(t);
+        }
         Ok(())
     }
 
     fn rhs_jacobian(
         &mut self,
         k: usize,
-        _t: f64,
+        t: f64,
         y: &Node,
         f: &mut Node,
         j: &mut SMatrix<f64, NY, NY>,
     ) -> Result<(), Error> {
         let ya = arr(y);
         let sol = self.control_at(k, &ya)?;
-        self.jacobian_with(&ya, &sol, f, j)
+        self.jacobian_with(t, &ya, &sol, f, j)
     }
 
     fn rhs_jacobian_at_last_rhs(
@@ -100,7 +115,7 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         // The last `rhs` call at this point left its control in `controls[k]`: the control
         // search (a deterministic function of the point and the fixed reference) is not redone.
         match self.controls.get(k).copied() {
-            Some(sol) => self.jacobian_with(&arr(y), &sol, f, j),
+            Some(sol) => self.jacobian_with(t, &arr(y), &sol, f, j),
             None => self.rhs_jacobian(k, t, y, f, j),
         }
     }

@@ -109,6 +109,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let saved = self.controls;
         let mut prob = AscentProblem {
             ascent: *a,
+            grid: self.grid,
             controls: &mut self.controls[..=m],
             reference: &self.reference[..=m],
         };
