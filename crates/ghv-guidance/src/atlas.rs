@@ -11,6 +11,7 @@
 //! [`BISECTION_DEPTH`] levels), every point reached becoming an entry. A draw that cannot be
 //! reached that way is left out (logged).
 
+use crate::campaign::SplitMix64;
 use crate::models::ModelSet;
 use crate::plan::{scenario_params, PlanError};
 use crate::Scenario;
@@ -32,52 +33,30 @@ pub const BUILD_ITERATIONS: usize = 200;
 /// Levels of bisection towards a draw that a straight continuation does not reach.
 pub const BISECTION_DEPTH: usize = 2;
 
-/// SplitMix64 (Steele, Lea, Flood 2014): a small seeded generator, so the draws are the same on
-/// every machine without a dependency.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [a, b).
-    pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        a + (b - a) * u
-    }
-}
-
 /// `n` scenarios over the envelope of issue 11: latitude -40..55 deg, any longitude,
 /// inclination |lat| + 2 .. min(|lat| + 50, 100) deg, initial 60,000-100,000 ft, 5,000-6,500
 /// ft/s inertial, 250,000-300,000 lb, flight path 0; targets 120,000-200,000 ft, 12,000-17,000
 /// ft/s, flight path 0; alpha_max 7.5-10 deg on every fourth (k = 3, 7, ...: a quarter
 /// exactly). The launch heading is the ascending azimuth.
 pub fn envelope_scenarios(seed: u64, n: usize) -> Vec<Scenario> {
-    let mut g = SplitMix64(seed);
+    let mut g = SplitMix64::new(seed);
     (0..n)
         .map(|k| {
             let mut sc = Scenario::nominal();
-            let lat = g.uniform(-40.0, 55.0);
-            let lon = g.uniform(-180.0, 180.0);
-            let inc = g.uniform(lat.abs() + 2.0, (lat.abs() + 50.0).min(100.0));
+            let lat = g.range(-40.0, 55.0);
+            let lon = g.range(-180.0, 180.0);
+            let inc = g.range(lat.abs() + 2.0, (lat.abs() + 50.0).min(100.0));
             sc.initial.latitude_deg = lat;
             sc.initial.longitude_deg = lon;
-            sc.initial.altitude_ft = g.uniform(60_000.0, 100_000.0);
-            sc.initial.speed_ft_s = g.uniform(5_000.0, 6_500.0);
-            sc.initial.weight_lb = g.uniform(250_000.0, 300_000.0);
+            sc.initial.altitude_ft = g.range(60_000.0, 100_000.0);
+            sc.initial.speed_ft_s = g.range(5_000.0, 6_500.0);
+            sc.initial.weight_lb = g.range(250_000.0, 300_000.0);
             sc.initial.flight_path_deg = 0.0;
-            sc.target.altitude_ft = g.uniform(120_000.0, 200_000.0);
-            sc.target.speed_ft_s = g.uniform(12_000.0, 17_000.0);
+            sc.target.altitude_ft = g.range(120_000.0, 200_000.0);
+            sc.target.speed_ft_s = g.range(12_000.0, 17_000.0);
             sc.target.inclination_deg = inc;
             sc.target.flight_path_deg = 0.0;
-            let amax = g.uniform(7.5, 10.0);
+            let amax = g.range(7.5, 10.0);
             sc.constraints.alpha_max_deg = (k % 4 == 3).then_some(amax);
             sc.name = Some(format!("envelope #{k}"));
             sc
