@@ -525,10 +525,17 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
-        // The scenario's `[model]` factors on the planner's models (the truth's path too).
+        // The scenario's `[model]` factors on the planner's models (the truth's path too):
+        // they multiply the planner's own, so a planner built for a perturbed model keeps it.
+        let own = self.models.factors();
+        let factors = crate::models::ModelFactors {
+            density_factor: own.density_factor * sc.model.density_factor,
+            thrust_factor: own.thrust_factor * sc.model.thrust_factor,
+            cl0_factor: own.cl0_factor * sc.model.cl0_factor,
+        };
         let set = self
             .models
-            .with_factors(&sc.model, &MODEL_KEYS)
+            .with_factors(&factors, &MODEL_KEYS)
             .map_err(crate::ScenarioError::from)?;
         let base = OcpSettings::for_models(&set.models());
         // The bank limit: a warm start solves with it directly (its previous solution is
