@@ -324,7 +324,7 @@ fn scenario_help(simulate: bool) -> String {
                 "initial_speed_error_ft_s (0)".into(),
                 "initial_flight_path_error_deg (0)".into(),
                 "initial_heading_error_deg (0)".into(),
-                "initial_weight_error_lb (0; above 0 the guidance refuses it)".into(),
+                "initial_weight_error_lb (0; up to +5000: the guidance's weight band)".into(),
                 "the initial_*_error keys: the truth's initial state minus the plan's (inertial)"
                     .into(),
             ],
@@ -904,6 +904,10 @@ fn print_campaign_summary(
     println!(
         "  {:<28} {} failed re-plans, at most {} iterations and {:.1} ms in one cycle",
         "cycles", s.replan_failures, s.max_cycle_iterations, s.max_cycle_ms
+    );
+    println!(
+        "  {:<28} {} (commands from the fallback, all runs)",
+        "command faults", s.command_faults
     );
     let ids: Vec<String> = s.failed_ids.iter().take(20).map(u64::to_string).collect();
     println!(

@@ -25,7 +25,6 @@ thrust_factor = { normal = [1.05, 0.03] }
 initial_altitude_error_ft = { uniform = [-200, 200] }
 initial_speed_error_ft_s = { uniform = [-50, 50] }
 wind_scale = { choice = [0.5, 1.0] }
-# 0.3 s: RK4 at 0.2 s steps is unstable on a lag under ~0.07 s (h / tau > 2.8)
 attitude_lag_s = 0.3
 "#;
 
@@ -149,6 +148,7 @@ fn cli_campaign_out_rerun_and_unknown_keys() {
         "replans",
         "replan_failures",
         "max_cycle_iterations",
+        "command_faults",
         "max_cycle_ms",
         "reason",
     ];
@@ -185,4 +185,103 @@ fn cli_campaign_out_rerun_and_unknown_keys() {
     let (code, _, _) = run_ghv(&["campaign", spec, "--runs", "x"]);
     assert_eq!(code, Some(2));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The attitude lag is solved exactly through a step (the command is held): after one step of h
+/// the flown alpha is a_c + (a_0 - a_c) exp(-h / tau), for a lag far below the step as well as
+/// above it; the closed loop then flies with a 0.0005 s lag (it left the alpha envelope in the
+/// first second before).
+#[test]
+fn attitude_lag_is_exact_for_any_time_constant() {
+    use ghv_guidance::guidance::Command;
+    let cfg = GuidanceConfig::default();
+    for lag in [0.0005, 0.006, 0.3] {
+        let truth = TruthConfig {
+            attitude_lag_s: lag,
+            ..TruthConfig::default()
+        };
+        let mut sim = TruthSim::new(&cfg, &truth, ghv_core::wind::WindTable::default()).unwrap();
+        let c0 = Command {
+            alpha_deg: 8.0,
+            bank_deg: 0.0,
+            throttle: 2.0,
+            eta: 1.0,
+        };
+        sim.step(&c0, 100.0).unwrap();
+        let c1 = Command {
+            alpha_deg: 10.0,
+            bank_deg: 5.0,
+            ..c0
+        };
+        let h = truth.step_s;
+        sim.step(&c1, 100.0).unwrap();
+        let att = sim.flown_attitude(&c1);
+        let decay = (-h / lag).exp();
+        assert_close!(
+            att.alpha.to_degrees(),
+            10.0 + (8.0 - 10.0) * decay,
+            1e-12,
+            "alpha, lag {lag}"
+        );
+        assert_close!(
+            att.roll.to_degrees(),
+            5.0 * (1.0 - decay),
+            1e-12,
+            "roll, lag {lag}"
+        );
+    }
+    let sc = ghv_guidance::Scenario::from_toml(
+        "[solver]\nnodes = 50\n[guidance]\nrate_hz = 0.2\n[truth]\nattitude_lag_s = 0.0005\n",
+    )
+    .unwrap();
+    let r = ghv_guidance::sim::simulate(&sc, &Default::default()).unwrap();
+    assert!(
+        r.targets_met,
+        "{:?}",
+        (r.altitude_error_ft, r.inclination_error_deg)
+    );
+}
+
+/// A start heavier than the plan (the truth's initial weight 1,000 lb above it) is flown: the
+/// guidance's weight check is a band around the last good weight, not the plan's m0. A weight
+/// rising by more than NAV_WEIGHT_RISE_LB between two states is still refused.
+#[test]
+fn heavier_start_is_flown_and_rising_weight_refused() {
+    use ghv_guidance::guidance::{Guidance, NavFault, NAV_WEIGHT_RISE_LB};
+    let sc = ghv_guidance::Scenario::from_toml(
+        "[solver]\nnodes = 50\n[guidance]\nrate_hz = 0.2\n[truth]\nstep_s = 0.2\ninitial_weight_error_lb = 1000\n",
+    )
+    .unwrap();
+    let nominal = Nominal::plan(&sc).unwrap();
+    let r = ghv_guidance::sim::simulate_with(&sc, &nominal, &Default::default()).unwrap();
+    assert!(
+        r.targets_met,
+        "{:?}",
+        (r.altitude_error_ft, r.inclination_error_deg)
+    );
+    assert_eq!(r.command_faults, 0);
+    // About 1,000 lb of the extra weight is still aboard at the end (less what the
+    // heavier vehicle burns flying longer), against the undispersed run.
+    let plain = ghv_guidance::Scenario::from_toml(
+        "[solver]\nnodes = 50\n[guidance]\nrate_hz = 0.2\n[truth]\nstep_s = 0.2\n",
+    )
+    .unwrap();
+    let p = ghv_guidance::sim::simulate_with(&plain, &nominal, &Default::default()).unwrap();
+    let gain = r.final_weight_lb - p.final_weight_lb;
+    assert!(gain > 0.0 && gain < 1000.0, "{gain}");
+
+    let cfg = sc.guidance_config().unwrap();
+    let mut g = Guidance::new_boxed(
+        &cfg,
+        nominal.planning.clone(),
+        Some(&nominal.solution.nodes),
+    )
+    .unwrap();
+    let truth = TruthSim::new(&cfg, &TruthConfig::default(), Default::default()).unwrap();
+    let mut nav = truth.nav();
+    assert!(g.command(&nav).1.is_none());
+    nav.weight_lb += NAV_WEIGHT_RISE_LB + 1.0;
+    assert_eq!(g.command(&nav).1, Some(NavFault::Mass));
+    nav.weight_lb = 2.0 * cfg.initial_weight_lb;
+    assert_eq!(g.command(&nav).1, Some(NavFault::Mass));
 }

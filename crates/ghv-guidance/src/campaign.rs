@@ -14,7 +14,7 @@
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::{simulate_with, Nominal, SimError, SimOptions};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -323,8 +323,8 @@ pub fn run_seed(seed: u64, id: u64) -> u64 {
     SplitMix64::new(seed ^ id).next_u64()
 }
 
-/// One run's record: a line of `runs.jsonl`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One run's record: a line of `runs.jsonl` (read back by the Python front's summary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     /// Run id (0..runs).
     pub id: u64,
@@ -350,6 +350,9 @@ pub struct RunRecord {
     pub replan_failures: usize,
     /// Most Newton iterations one cycle spent.
     pub max_cycle_iterations: usize,
+    /// Commands given from the fallback (a navigation state the guidance refused): 0 when every
+    /// cycle issued a valid command from its state.
+    pub command_faults: usize,
     /// Longest re-plan wall time (ms): the one field that differs between two flights of the
     /// same run (wall clock).
     pub max_cycle_ms: f64,
@@ -374,6 +377,7 @@ pub fn run_one(spec: &CampaignSpec, nominal: &Nominal, seed: u64, id: u64) -> Ru
         replans: 0,
         replan_failures: 0,
         max_cycle_iterations: 0,
+        command_faults: 0,
         max_cycle_ms: 0.0,
         reason: None,
     };
@@ -393,6 +397,7 @@ pub fn run_one(spec: &CampaignSpec, nominal: &Nominal, seed: u64, id: u64) -> Ru
             rec.replans = r.replans;
             rec.replan_failures = r.replan_failures;
             rec.max_cycle_iterations = r.cycles.iter().map(|c| c.iterations).max().unwrap_or(0);
+            rec.command_faults = r.command_faults;
             rec.max_cycle_ms = r.replan_ms_max;
         }
         Err(e) => rec.reason = Some(e.to_string()),
@@ -458,6 +463,8 @@ pub struct Summary {
     pub replan_failures: usize,
     /// Most Newton iterations one cycle spent, over all runs.
     pub max_cycle_iterations: usize,
+    /// Fallback commands over all runs (0: every cycle of every run issued a valid command).
+    pub command_faults: usize,
     /// Longest re-plan wall time over all runs (ms).
     pub max_cycle_ms: f64,
     /// Ids of the runs that did not meet the targets.
@@ -530,6 +537,7 @@ impl Summary {
                 .map(|r| r.max_cycle_iterations)
                 .max()
                 .unwrap_or(0),
+            command_faults: records.iter().map(|r| r.command_faults).sum(),
             max_cycle_ms: records.iter().map(|r| r.max_cycle_ms).fold(0.0, f64::max),
             failed_ids: records
                 .iter()

@@ -64,6 +64,15 @@ pub const TRACK_ZETA: f64 = 0.9;
 /// Largest tail-tracker alpha correction (deg).
 pub const TRACK_MAX_DALPHA_DEG: f64 = 3.0;
 
+/// Largest tail roll correction steering the orbit plane (deg): large, since a plan's roll in
+/// its last seconds can be far from what the plane needs once the vehicle is off its timing.
+pub const TRACK_MAX_DROLL_DEG: f64 = 60.0;
+/// Newton steps on the roll of the plane steering.
+pub const PLANE_NEWTON_STEPS: usize = 2;
+/// Shortest time constant of the tail's plane steering (s): the inclination error is taken out
+/// over the time to go, but never faster than this.
+pub const TRACK_PLANE_MIN_S: f64 = 2.0;
+
 /// A position this far (ft) from the last good one moved along its velocity is a jump.
 pub const NAV_JUMP_FT: f64 = 3_000.0;
 /// A velocity change this large (ft/s) beyond [`NAV_MAX_ACCEL_FT_S2`] is a jump.
@@ -76,6 +85,11 @@ pub const NAV_MAX_ALTITUDE_FT: f64 = 1.0e6;
 pub const NAV_MAX_SPEED_FT_S: f64 = 100_000.0;
 /// Navigation times outside [0, this] s are refused.
 pub const NAV_MAX_TIME_S: f64 = 1.0e6;
+/// A navigation weight more than this (lb) above the last good one is refused: the vehicle only
+/// burns propellant, and the margin covers an initial weight off the plan's.
+pub const NAV_WEIGHT_RISE_LB: f64 = 5_000.0;
+/// Navigation weights above this multiple of the plan's initial weight are not physical.
+pub const NAV_MAX_WEIGHT_FACTOR: f64 = 1.5;
 
 /// The navigation state guidance is given: ECI position and velocity (x toward the Greenwich
 /// meridian at time zero, z along the north polar axis; `ghv_core::frames`), weight, time.
@@ -119,7 +133,8 @@ impl Command {
 pub enum NavFault {
     /// A NaN or infinity in the state or time.
     NonFinite,
-    /// Weight not positive, or above the initial weight.
+    /// Weight not positive, above [`NAV_MAX_WEIGHT_FACTOR`] times the plan's initial weight, or
+    /// more than [`NAV_WEIGHT_RISE_LB`] above the last good one.
     Mass,
     /// Altitude, speed or time outside the physical range.
     Envelope,
@@ -353,6 +368,84 @@ pub fn track_correction(
         + 2.0 * TRACK_ZETA * w * vn * (libm::sin(rf.gamma) - libm::sin(gamma));
     let cap = TRACK_MAX_DALPHA_DEG / DEG;
     Ok((hdd / a_alpha).clamp(-cap, cap))
+}
+
+/// The tail's plane steering: the roll correction that takes the inclination error out over the
+/// time left, solving `di/dt(roll_ref + d(roll)) = -(i - i*) / T` with
+/// `T = max(t_go, TRACK_PLANE_MIN_S)`, the time to go `t_go = (V* - V) / (dV/dt)` from the
+/// current speed rate (so it adapts when the flight is shorter or longer than the plan), and
+/// the inclination rate `di/dt = -d(cos i)/dt / sin i`, `cos i = h_z / |h|`, `dh/dt = r x a`
+/// from the guidance's (planning) models at the current state (roll central difference,
+/// +-0.5 deg; [`PLANE_NEWTON_STEPS`] Newton steps on the roll); capped at
+/// [`TRACK_MAX_DROLL_DEG`]. Zero near an equatorial or polar-retrograde
+/// plane (sin i ~ 0), where the inclination rate is not defined.
+pub fn plane_correction(
+    models: &Models<'_>,
+    env: &Environment,
+    x: &[f64; 7],
+    attitude: &Attitude,
+    phi: f64,
+    target: &Target,
+) -> Result<f64, Error> {
+    let r = [x[0], x[1], x[2]];
+    let v = [x[3], x[4], x[5]];
+    let h = v3::cross(&r, &v);
+    let hn = v3::norm(&h);
+    let vn = v3::norm(&v);
+    if !(hn > 0.0 && vn > 0.0) {
+        return Ok(0.0);
+    }
+    let cos_i = (h[2] / hn).clamp(-1.0, 1.0);
+    let sin_i = libm::sqrt(1.0 - cos_i * cos_i);
+    if sin_i < 1e-3 {
+        return Ok(0.0);
+    }
+    let inc = libm::acos(cos_i);
+    // (di/dt, dV/dt) at roll `roll`.
+    let rates = |roll: f64| -> Result<(f64, f64), Error> {
+        let u = Control {
+            alpha: attitude.alpha,
+            roll,
+        };
+        let dx = state_derivative(models, env, x, &u, phi)?.0;
+        let a = [dx[3], dx[4], dx[5]];
+        let dh = v3::cross(&r, &a);
+        let dcos = dh[2] / hn - h[2] * v3::dot(&h, &dh) / (hn * hn * hn);
+        Ok((-dcos / sin_i, v3::dot(&v, &a) / vn))
+    };
+    let d = 0.5 / DEG;
+    let cap = TRACK_MAX_DROLL_DEG / DEG;
+    let t_min = env.scales.time(TRACK_PLANE_MIN_S);
+    let (i0, vdot) = rates(attitude.roll)?;
+    let to_go = if vdot > 0.0 {
+        ((target.speed - vn) / vdot).max(t_min)
+    } else {
+        t_min
+    };
+    // The target itself, not the plan's inclination at this speed: off the plan's timing its
+    // last seconds' roll (often large, where the cost no longer cares) would turn the plane on.
+    let want = -(inc - target.inclination) / to_go;
+    // Newton on the roll (the rate goes as sin(roll)): PLANE_NEWTON_STEPS steps, capped.
+    let mut droll = 0.0;
+    let mut rate = i0;
+    for k in 0..PLANE_NEWTON_STEPS {
+        let roll = attitude.roll + droll;
+        if k > 0 {
+            rate = rates(roll)?.0;
+        }
+        let (ip, _) = rates(roll + d)?;
+        let (im, _) = rates(roll - d)?;
+        let i_roll = (ip - im) / (2.0 * d);
+        if !(i_roll.is_finite() && i_roll.abs() > 1e-12) {
+            break;
+        }
+        let next = (droll + (want - rate) / i_roll).clamp(-cap, cap);
+        if next.is_nan() {
+            break;
+        }
+        droll = next;
+    }
+    Ok(droll)
 }
 
 /// The onboard guidance: the workspace, two plan buffers, the planning models and the cycle
@@ -613,8 +706,12 @@ impl Guidance {
         if !finite {
             return Err(NavFault::NonFinite);
         }
+        // The band, and the last good weight (not the plan's m0: the vehicle may start off it).
         let w0 = self.scales().weight0_lb;
-        if !(nav.weight_lb > 0.0 && nav.weight_lb <= w0 * (1.0 + 1e-9)) {
+        if !(nav.weight_lb > 0.0
+            && nav.weight_lb <= NAV_MAX_WEIGHT_FACTOR * w0
+            && nav.weight_lb <= self.last_nav.weight_lb + NAV_WEIGHT_RISE_LB)
+        {
             return Err(NavFault::Mass);
         }
         let alt = v3::norm(&nav.r_eci_ft) - R0_FT;
@@ -929,7 +1026,19 @@ impl Guidance {
                     }
                 }
                 let dalpha = match (self.tail, commands.reference_at_speed(v)) {
-                    (TailMode::Track, Some(rf)) => {
+                    (TailMode::Track, Some(mut rf)) => {
+                        // The roll steers the plane; alpha then tracks altitude and flight
+                        // path under that roll.
+                        let droll = plane_correction(
+                            &models,
+                            &self.env,
+                            x,
+                            &a,
+                            self.last_phi,
+                            &self.target,
+                        )?;
+                        a.roll += droll;
+                        rf.attitude.roll = a.roll;
                         track_correction(&models, &self.env, x, &rf, self.last_phi)?
                     }
                     _ => 0.0,

@@ -241,8 +241,8 @@ pub struct TruthSpec {
     pub initial_flight_path_error_deg: f64,
     /// Truth's initial inertial heading minus the plan's (deg).
     pub initial_heading_error_deg: f64,
-    /// Truth's initial weight minus the plan's (lb). Above 0 the guidance refuses the state
-    /// (a navigation weight above its initial weight, `NavFault::Mass`): the run fails at t = 0.
+    /// Truth's initial weight minus the plan's (lb); the guidance accepts a start up to
+    /// `guidance::NAV_WEIGHT_RISE_LB` above the plan's weight.
     pub initial_weight_error_lb: f64,
     /// RK4 step (s).
     pub step_s: f64,

@@ -2,8 +2,10 @@
 //! ABI's `ghv_sim_*`: fixed-step RK4 of the 3-D point-mass dynamics on the truth models (US76
 //! with the density factor or the sinusoid of Eq. (7.5), the thrust and CL0 factors, the truth
 //! winds), the command held through the step. The attitude follows the command ideally, or
-//! through a first-order lag of time constant `attitude_lag_s` (alpha and roll integrated with
-//! the state, starting at the first command).
+//! through a first-order lag of time constant `attitude_lag_s`, starting at the first command.
+//! The command is constant through a step, so the lag is solved exactly there
+//! (`a(t) = a_c + (a_0 - a_c) exp(-t / tau)`) and RK4 sees it as a known function of time:
+//! stable and exact for any lag, even one far below the step.
 //!
 //! End (engine cut-off): the run ends when the inertial speed reaches the target speed (the
 //! crossing located inside the RK4 step by regula falsi), or at the time limit given to the step
@@ -225,12 +227,20 @@ impl TruthSim {
         let models = self.models.models();
         let env = self.env;
         let phi = cmd.throttle;
-        let mut f = |_tau: f64, s: &[f64; 9]| -> Result<[f64; 9], Error> {
+        // The lagged attitude at time t into the step (nondimensional), from the step's start.
+        let (a0, droll) = (self.y[7], wrap(target.roll - self.y[8]));
+        let r0 = self.y[8];
+        let lagged = move |t: f64| -> (f64, f64) {
+            let decay = libm::exp(-t / tau);
+            (
+                target.alpha + (a0 - target.alpha) * decay,
+                r0 + droll * (1.0 - decay),
+            )
+        };
+        let mut f = |t: f64, s: &[f64; 9]| -> Result<[f64; 9], Error> {
             let u = if lag > 0.0 {
-                Control {
-                    alpha: s[7],
-                    roll: s[8],
-                }
+                let (alpha, roll) = lagged(t);
+                Control { alpha, roll }
             } else {
                 Control {
                     alpha: target.alpha,
@@ -241,10 +251,6 @@ impl TruthSim {
             let (dx, _) = state_derivative(&models, &env, &xs, &u, phi)?;
             let mut out = [0.0; 9];
             out[..7].copy_from_slice(&dx);
-            if lag > 0.0 {
-                out[7] = (target.alpha - s[7]) / tau;
-                out[8] = wrap(target.roll - s[8]) / tau;
-            }
             Ok(out)
         };
         let h_nom = self.step_s;
@@ -252,7 +258,14 @@ impl TruthSim {
         let h = scales.time(h_s);
         let t0 = self.t;
         let y_prev = self.y;
+        // Stages 7 and 8 carry no derivative: the attitude is set from the exact solution.
+        let set_attitude = |y: &mut [f64; 9], t: f64| {
+            if lag > 0.0 {
+                (y[7], y[8]) = lagged(t);
+            }
+        };
         let mut y = rk4_step(&mut f, 0.0, &y_prev, h)?;
+        set_attitude(&mut y, h);
         self.steps += 1;
         let speed = |y: &[f64; 9]| v3::norm(&[y[3], y[4], y[5]]);
         let (v0, v1) = (speed(&y_prev), speed(&y));
@@ -264,6 +277,7 @@ impl TruthSim {
             for _ in 0..CUTOFF_ITERATIONS {
                 w = w_lo - g_lo * (w_hi - w_lo) / (g_hi - g_lo);
                 y = rk4_step(&mut f, 0.0, &y_prev, h * w)?;
+                set_attitude(&mut y, h * w);
                 let g = speed(&y) - vt;
                 if g.abs() <= 1e-12 {
                     break;

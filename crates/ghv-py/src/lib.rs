@@ -2,10 +2,11 @@
 //! (crates/ghv-py/python/ghv), built by maturin.
 //!
 //! Mirror classes (`Scenario`, `Solution`, `SimResult`) wrap the ghv-guidance types; every error
-//! conversion is in [`errors`]. Solves and simulations release the GIL; `solve_many` runs on
-//! Rust threads.
+//! conversion is in [`errors`]. Solves and simulations release the GIL; `solve_many` and
+//! campaigns run on Rust threads.
 #![deny(missing_docs)]
 
+pub mod campaign;
 pub mod errors;
 pub mod models;
 pub mod scenario;
@@ -33,6 +34,9 @@ fn _ghv(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solution::solve, m)?)?;
     m.add_function(wrap_pyfunction!(solution::solve_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(campaign::_campaign_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(campaign::_campaign_runs, m)?)?;
+    m.add_function(wrap_pyfunction!(campaign::_campaign_summary, m)?)?;
     m.add_function(wrap_pyfunction!(models::us76_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(models::ghame_arrays, m)?)?;
     Ok(())

@@ -83,7 +83,7 @@ fn parse(text: &str) -> Result<Table, Error> {
 ///
 /// A str is read as a file when it has no newline, `=` or `[` and names an existing file or
 /// ends in `.toml`; otherwise it is TOML text.
-fn source_text(source: &Bound<'_, PyAny>) -> Result<String, Error> {
+pub(crate) fn source_text(source: &Bound<'_, PyAny>) -> Result<String, Error> {
     let read =
         |p: PathBuf| std::fs::read_to_string(&p).map_err(|e| Error::Io(p.display().to_string(), e));
     if let Ok(s) = source.cast::<PyString>() {

@@ -12,10 +12,14 @@ The solver is Rust (the ``ghv`` workspace); this package is its Python front::
     closed.targets_met, open_.altitude_error_ft
     ghv.plot([closed, open_], "dispersion.png")  # closed and open loop overlaid
 
+    mc = ghv.campaign("campaign.toml", runs=200)  # Monte Carlo (ghv campaign), any executor
+    mc.summary["success_lower_90"], mc.failed, mc.rerun(17), mc.plot("campaign.png")
+
 Interface units are feet, ft/s, pounds, seconds, degrees and psf.
 """
 
 from ghv import models
+from ghv._campaign import CampaignResult, campaign
 from ghv._ghv import (
     MAX_INTERVALS,
     ConvergenceError,
@@ -34,6 +38,7 @@ from ghv.plot import plot
 
 __all__ = [
     "MAX_INTERVALS",
+    "CampaignResult",
     "ConvergenceError",
     "ModelError",
     "Scenario",
@@ -42,6 +47,7 @@ __all__ = [
     "SimulationError",
     "Solution",
     "__version__",
+    "campaign",
     "models",
     "plot",
     "simulate",
