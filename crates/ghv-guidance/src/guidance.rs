@@ -470,6 +470,8 @@ pub struct Guidance {
     last_nav: NavState,
     last_cmd: Command,
     last_phi: f64,
+    /// Newton budget of a cycle: `cfg.max_cycle_iterations` unless cut ([`Guidance::set_cycle_budget`]).
+    cycle_budget: usize,
 }
 
 /// A re-plan: (iterations, attempt, residual) or (failure, iterations, residual).
@@ -530,6 +532,7 @@ impl Guidance {
             addr_of_mut!((*p).last_nav).write(NavState::default());
             addr_of_mut!((*p).last_cmd).write(Command::default());
             addr_of_mut!((*p).last_phi).write(ThrottleCommand::full(max_throttle).phi);
+            addr_of_mut!((*p).cycle_budget).write(cfg.max_cycle_iterations);
             &mut *p
         };
         g.plan_nominal(&params, x0, nominal)?;
@@ -680,6 +683,13 @@ impl Guidance {
     /// Final weight the plan being flown predicts (lb).
     pub fn plan_final_weight_lb(&self) -> f64 {
         self.env.scales.weight_lb(self.plan().final_mass)
+    }
+
+    /// Sets the Newton budget of the next cycles (fault injection: 0 makes every re-plan fail
+    /// with [`CycleOutcome::BudgetSpent`], the last good plan flown on); at most the
+    /// configured `max_cycle_iterations`.
+    pub fn set_cycle_budget(&mut self, iterations: usize) {
+        self.cycle_budget = iterations.min(self.cfg.max_cycle_iterations);
     }
 
     /// Flies the current plan open loop from now on: its attitude interpolated in time (the
@@ -876,7 +886,7 @@ impl Guidance {
                 ),
             ]
         };
-        let budget = self.cfg.max_cycle_iterations;
+        let budget = self.cycle_budget;
         let idle = 1 - self.active;
         // Chord iterations: the first Jacobian's factorization reused while the residual falls.
         let mut newton = warm_bvp_settings();

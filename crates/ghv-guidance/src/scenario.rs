@@ -34,6 +34,81 @@ pub struct Scenario {
     pub truth: TruthSpec,
     /// What "targets met" means (`ghv simulate`).
     pub tolerance: ToleranceSpec,
+    /// Injected faults (`ghv simulate`, fault injection); omitted when none.
+    #[serde(skip_serializing_if = "FaultSpec::is_none")]
+    pub faults: FaultSpec,
+}
+
+/// `[faults]` of `ghv simulate`: faults injected into the closed loop at given simulation
+/// times (s; a negative time, the default, leaves that fault out). The guidance must keep
+/// flying its last good plan; the run reports what each cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultSpec {
+    /// Navigation state NaN for one guidance cycle (both calls, every step of the cycle).
+    pub nav_nan_at_s: f64,
+    /// Navigation position off by `nav_jump_ft` (radially) for one guidance cycle.
+    pub nav_jump_at_s: f64,
+    /// Size of that jump (ft).
+    pub nav_jump_ft: f64,
+    /// Throttle stuck from this time on at the value it had then.
+    pub throttle_stuck_at_s: f64,
+    /// Re-plan budget cut to zero Newton iterations for `budget_zero_cycles` cycles from here.
+    pub budget_zero_at_s: f64,
+    /// How many cycles that lasts.
+    pub budget_zero_cycles: u32,
+    /// The re-plan due at this time runs `late_cycle_s` late (the calls before are skipped).
+    pub late_cycle_at_s: f64,
+    /// How late (s).
+    pub late_cycle_s: f64,
+}
+
+impl Default for FaultSpec {
+    fn default() -> Self {
+        Self {
+            nav_nan_at_s: -1.0,
+            nav_jump_at_s: -1.0,
+            nav_jump_ft: 10_000.0,
+            throttle_stuck_at_s: -1.0,
+            budget_zero_at_s: -1.0,
+            budget_zero_cycles: 5,
+            late_cycle_at_s: -1.0,
+            late_cycle_s: 0.5,
+        }
+    }
+}
+
+impl FaultSpec {
+    /// No fault injected.
+    pub fn is_none(&self) -> bool {
+        self.nav_nan_at_s < 0.0
+            && self.nav_jump_at_s < 0.0
+            && self.throttle_stuck_at_s < 0.0
+            && self.budget_zero_at_s < 0.0
+            && self.late_cycle_at_s < 0.0
+    }
+
+    /// Checks the values: finite times, a jump of 0-10^6 ft, at most 10^4 cycles, 0-100 s late.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        for (k, v) in [
+            ("faults.nav_nan_at_s", self.nav_nan_at_s),
+            ("faults.nav_jump_at_s", self.nav_jump_at_s),
+            ("faults.throttle_stuck_at_s", self.throttle_stuck_at_s),
+            ("faults.budget_zero_at_s", self.budget_zero_at_s),
+            ("faults.late_cycle_at_s", self.late_cycle_at_s),
+        ] {
+            check(k, v, -1e9, 1e6)?;
+        }
+        check("faults.nav_jump_ft", self.nav_jump_ft, 0.0, 1e6)?;
+        check(
+            "faults.budget_zero_cycles",
+            f64::from(self.budget_zero_cycles),
+            0.0,
+            1e4,
+        )?;
+        check("faults.late_cycle_s", self.late_cycle_s, 0.0, 100.0)?;
+        Ok(())
+    }
 }
 
 /// `[initial]`: the state at the start of the scramjet ascent.
@@ -472,6 +547,7 @@ impl Scenario {
         check("tolerance.speed_ft_s", to.speed_ft_s, 0.0, 1e5)?;
         check("tolerance.flight_path_deg", to.flight_path_deg, 0.0, 90.0)?;
         check("tolerance.inclination_deg", to.inclination_deg, 0.0, 90.0)?;
+        self.faults.validate()?;
         Ok(())
     }
 }

@@ -144,6 +144,9 @@ pub struct SimResult {
     pub replan_iterations_median: f64,
     /// Commands the guidance gave from its fallback (a state its models refused).
     pub command_faults: usize,
+    /// The injected faults (`[faults]`) and what the guidance did about each; absent when none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub fault_events: Vec<FaultEvent>,
     /// Final time of the nominal plan (s).
     pub plan_final_time_s: f64,
     /// Final weight of the nominal plan (lb).
@@ -217,6 +220,17 @@ pub struct CycleRecord {
     pub predicted_weight_lb: f64,
 }
 
+/// One injected fault (`[faults]`) as it happened.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultEvent {
+    /// Simulation time it started (s).
+    pub time_s: f64,
+    /// Which: "nav_nan", "nav_jump", "throttle_stuck", "budget_zero" or "late_cycle".
+    pub fault: &'static str,
+    /// What the guidance said: the refusal, or the outcome of the cycles it hit.
+    pub guidance: String,
+}
+
 /// Plans the nominal ascent and simulates it ([`simulate_with`]).
 pub fn simulate(sc: &Scenario, opts: &SimOptions) -> Result<SimResult, SimError> {
     let nominal = Nominal::plan(sc)?;
@@ -280,6 +294,21 @@ pub fn simulate_with(
     let (mut min_phi, mut min_eta) = (f64::INFINITY, f64::INFINITY);
     let mut faults = 0usize;
     let mut last_cmd;
+    let fs = &sc.faults;
+    let cycle_s = 1.0 / sc.guidance.rate_hz;
+    let within = |t: f64, at: f64, len: f64| at >= 0.0 && t >= at - 1e-9 && t < at + len - 1e-9;
+    let mut events: Vec<FaultEvent> = Vec::new();
+    let mut event = |time_s: f64, fault: &'static str, guidance: String| {
+        if !events.iter().any(|e| e.fault == fault) {
+            events.push(FaultEvent {
+                time_s,
+                fault,
+                guidance,
+            });
+        }
+    };
+    let mut stuck: Option<f64> = None;
+    let mut budget_cut = false;
 
     let record = |hist: &mut BTreeMap<String, Vec<f64>>,
                   truth: &TruthSim,
@@ -318,15 +347,55 @@ pub fn simulate_with(
     };
 
     loop {
-        let nav = truth.nav();
+        let mut nav = truth.nav();
         let t = nav.t_s;
-        if !open_loop && !truth.done() {
+        // Injected navigation faults: for one guidance cycle.
+        let nav_nan = within(t, fs.nav_nan_at_s, cycle_s);
+        let nav_jump = within(t, fs.nav_jump_at_s, cycle_s);
+        if nav_nan {
+            nav.r_eci_ft[0] = f64::NAN;
+            nav.v_eci_ft_s[2] = f64::INFINITY;
+        } else if nav_jump {
+            let r = v3::norm(&nav.r_eci_ft);
+            for x in nav.r_eci_ft.iter_mut() {
+                *x *= 1.0 + fs.nav_jump_ft / r;
+            }
+        }
+        let injected = nav_nan || nav_jump;
+        let zero = within(
+            t,
+            fs.budget_zero_at_s,
+            f64::from(fs.budget_zero_cycles) * cycle_s,
+        );
+        if zero != budget_cut {
+            guidance.set_cycle_budget(if zero { 0 } else { cfg.max_cycle_iterations });
+            budget_cut = zero;
+        }
+        let late = within(t, fs.late_cycle_at_s, fs.late_cycle_s);
+        if late {
+            event(
+                t,
+                "late_cycle",
+                format!("re-plan delayed {} s", fs.late_cycle_s),
+            );
+        }
+        if !open_loop && !truth.done() && !late {
             let wall = std::time::Instant::now();
             let info = guidance.replan(&nav);
             let wall_ms = wall.elapsed().as_secs_f64() * 1e3;
             if let CycleOutcome::Nav(f) = info.outcome {
-                // Perfect navigation: a refused state is the truth leaving the envelope.
-                return Err(flight_err(t, f.name()));
+                if !injected {
+                    // Perfect navigation: a refused state is the truth leaving the envelope.
+                    return Err(flight_err(t, f.name()));
+                }
+                event(
+                    t,
+                    if nav_nan { "nav_nan" } else { "nav_jump" },
+                    f.name().into(),
+                );
+            }
+            if zero && info.outcome.replanned() {
+                event(t, "budget_zero", info.outcome.name().into());
             }
             if info.outcome.replanned() {
                 cycles.push(CycleRecord {
@@ -342,9 +411,21 @@ pub fn simulate_with(
                 });
             }
         }
-        let (cmd, fault) = guidance.command(&nav);
-        if fault.is_some() {
+        let (mut cmd, fault) = guidance.command(&nav);
+        if let Some(f) = fault {
+            if injected {
+                event(
+                    t,
+                    if nav_nan { "nav_nan" } else { "nav_jump" },
+                    f.name().into(),
+                );
+            }
             faults += 1;
+        }
+        if fs.throttle_stuck_at_s >= 0.0 && t >= fs.throttle_stuck_at_s - 1e-9 {
+            let phi = *stuck.get_or_insert(cmd.throttle);
+            event(t, "throttle_stuck", format!("throttle held at {phi:.3}"));
+            cmd.throttle = phi;
         }
         last_cmd = cmd;
         let limit = guidance.plan_end_s() + MAX_OVERRUN_S;
@@ -429,6 +510,7 @@ pub fn simulate_with(
         replan_ms_max: ms_max,
         replan_iterations_median: median(&mut its),
         command_faults: faults,
+        fault_events: events,
         plan_final_time_s,
         plan_final_weight_lb,
         steps: truth.steps() as usize,
