@@ -72,10 +72,11 @@ const KEYS: [&str; 16] = [
 /// A TOML value of any kind, sometimes of the wrong kind for its key.
 fn toml_value() -> impl Strategy<Value = String> {
     prop_oneof![
+        // TOML spells the specials nan, inf and -inf (Rust's Display: NaN, inf, -inf).
         any_f64().prop_map(|x| if x.is_finite() {
             format!("{x:?}")
         } else {
-            format!("{x}").to_lowercase().replace("inf", "inf")
+            format!("{x}").to_lowercase()
         }),
         (-1_000_000i64..1_000_000).prop_map(|i| i.to_string()),
         "[a-z]{0,6}".prop_map(|s| format!("{s:?}")),
@@ -202,11 +203,13 @@ fn bvp_settings_validate_is_typed() {
     );
     runner
         .run(&inputs, |(it, halv, tr, ts, scale, step)| {
-            let mut s = BvpSettings::<4>::default();
-            s.max_iterations = it;
-            s.max_halvings = halv;
-            s.tol_residual = tr;
-            s.tol_step = ts;
+            let mut s = BvpSettings::<4> {
+                max_iterations: it,
+                max_halvings: halv,
+                tol_residual: tr,
+                tol_step: ts,
+                ..Default::default()
+            };
             s.scale[1] = scale;
             s.max_step[2] = step;
             let ok = (1..=100_000).contains(&it)
