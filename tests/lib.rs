@@ -12,4 +12,7 @@ mod ascent;
 mod campaign;
 mod docs;
 mod envelope;
+mod feasibility;
+mod grid;
 mod guidance;
+mod sensitivity;

@@ -23,7 +23,7 @@ use std::process::Command;
 
 /// Interpolation of the node control histories.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Interp {
+pub(crate) enum Interp {
     /// Piecewise linear in time.
     Linear,
     /// Cubic Hermite with Catmull-Rom (central-difference) slopes, one-sided at the ends.
@@ -63,20 +63,20 @@ fn sample(v: &[f64], tau: f64, how: Interp) -> f64 {
 
 /// Terminal figures of a re-integrated trajectory (interface units).
 #[derive(Clone, Copy, Debug)]
-struct Terminal {
-    altitude_ft: f64,
-    speed_ft_s: f64,
-    flight_path_deg: f64,
-    inclination_deg: f64,
-    weight_lb: f64,
+pub(crate) struct Terminal {
+    pub(crate) altitude_ft: f64,
+    pub(crate) speed_ft_s: f64,
+    pub(crate) flight_path_deg: f64,
+    pub(crate) inclination_deg: f64,
+    pub(crate) weight_lb: f64,
 }
 
 /// A solved trajectory's initial state, environment and node controls, re-flown by RK4.
-struct Replay {
+pub(crate) struct Replay {
     models: ModelSet,
     env: Environment,
     x0: [f64; 7],
-    tf_s: f64,
+    pub(crate) tf_s: f64,
     /// Node angle of attack (rad).
     alpha: Vec<f64>,
     /// Node roll about the relative velocity (rad), unwrapped to be continuous.
@@ -86,7 +86,7 @@ struct Replay {
 }
 
 impl Replay {
-    fn new(sol: &Solution, step_s: f64) -> Self {
+    pub(crate) fn new(sol: &Solution, step_s: f64) -> Self {
         let p = sol.params.expect("solution parameters");
         let w0 = sol.histories["weight_lb"][0];
         let env = Environment {
@@ -126,7 +126,11 @@ impl Replay {
 
     /// Flies the control `ctl(tau) -> (alpha, roll)` (rad, tau = t / tf in [0, 1]) for `tf_s`
     /// seconds at throttle 2 with `self.steps` RK4 steps.
-    fn fly(&self, tf_s: f64, ctl: &dyn Fn(f64) -> (f64, f64)) -> Result<Terminal, ghv_core::Error> {
+    pub(crate) fn fly(
+        &self,
+        tf_s: f64,
+        ctl: &dyn Fn(f64) -> (f64, f64),
+    ) -> Result<Terminal, ghv_core::Error> {
         let models = self.models.models();
         let env = self.env;
         let tf = env.scales.time(tf_s);
@@ -152,13 +156,13 @@ impl Replay {
     }
 
     /// The node controls, interpolated.
-    fn control(&self, tau: f64, how: Interp) -> (f64, f64) {
+    pub(crate) fn control(&self, tau: f64, how: Interp) -> (f64, f64) {
         (sample(&self.alpha, tau, how), sample(&self.roll, tau, how))
     }
 }
 
 /// Terminal errors (ft, ft/s, deg, deg) of `t` against the scenario's target.
-fn terminal_errors(sc: &Scenario, t: &Terminal) -> [f64; 4] {
+pub(crate) fn terminal_errors(sc: &Scenario, t: &Terminal) -> [f64; 4] {
     [
         t.altitude_ft - sc.target.altitude_ft,
         t.speed_ft_s - sc.target.speed_ft_s,
@@ -572,7 +576,7 @@ fn d_planar_rk4_reflight_converges_at_second_order() {
 
 /// Table 7.1 (3-D, rotating Earth, no wind; to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg):
 /// initial altitude (ft), final time (s), final weight (lb).
-const TABLE_7_1: [(f64, f64, f64); 9] = [
+pub(crate) const TABLE_7_1: [(f64, f64, f64); 9] = [
     (55_000.0, 101.3, 233_138.0),
     (60_000.0, 129.3, 233_744.0),
     (65_000.0, 144.4, 234_113.0),
@@ -825,7 +829,7 @@ fn e_grid_convergence_second_order() {
 /// Re-targets a control family to the four terminal conditions by Newton's method with
 /// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
 /// alpha slope over tau, roll offset) (rad). Returns the converged terminal state and z.
-fn retarget(
+pub(crate) fn retarget(
     rp: &Replay,
     sc: &Scenario,
     bump: &dyn Fn(f64) -> f64,
@@ -1079,7 +1083,7 @@ fn trends(label: &str, ok: &[(f64, Solution)], time_sign: f64, weight_sign: f64)
 }
 
 /// The final altitudes of Tables 7.2 and 7.3 (Table 7.4 stops at 190,000 ft).
-const HF_TABLE: [f64; 8] = [
+pub(crate) const HF_TABLE: [f64; 8] = [
     130_000.0, 140_000.0, 150_000.0, 160_000.0, 170_000.0, 180_000.0, 190_000.0, 200_000.0,
 ];
 
@@ -1170,7 +1174,7 @@ fn gap_200kft_16k_alpha_bound_from_75kft() {
 
 // ---------------------------------------------------------------------------------------------
 // The command line on a solve: converged nominal exits 0 with the JSON contract; an unreachable
-// target fails cleanly with exit 1 within a cap.
+// target is refused before the solve with exit 1 and the condition it fails.
 // ---------------------------------------------------------------------------------------------
 
 /// `ghv solve --json` on the nominal case: exit 0 and the contract's keys.
@@ -1228,47 +1232,33 @@ fn cli_nominal_json() {
     );
 }
 
-/// A target the engine cannot reach (26,000 ft/s: beyond the scramjet model's Mach range at
-/// 130,000 ft) fails with exit 1 and a one-line reason, within a cap (no hang). (400,000 ft is
-/// no such target: the solver reaches it by a zoom climb, 209 s, 226,289 lb.)
+/// A target beyond the models' reach (26,000 ft/s at 130,000 ft: Mach at least 24.10 there,
+/// GHAME's range ends at 24) is refused before the solve (`ghv_core::ocp::check_reachable`;
+/// it used to fail after ~20 s of continuation): exit 1 and a one-line reason naming the
+/// condition; with `--json` also one JSON object on stdout with the condition and its numbers.
+/// (400,000 ft is no such target: the solver reaches it by a zoom climb, 209 s, 226,289 lb.)
 #[test]
-#[ignore = "failing solve through the CLI (up to a few minutes)"]
 fn cli_unreachable_target_exits_1() {
     let p = temp_toml("unreachable", "[target]\nspeed_ft_s = 26000.0\n");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(["solve", p.to_str().unwrap()])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("spawn ghv");
     let t0 = std::time::Instant::now();
-    let cap = std::time::Duration::from_secs(300);
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait") {
-            break st;
-        }
-        if t0.elapsed() > cap {
-            let _ = child.kill();
-            let _ = child.wait();
-            let _ = std::fs::remove_file(&p);
-            panic!("ghv solve of an unreachable target still running after {cap:?}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    };
-    let out = child.wait_with_output().expect("output");
+    let (code, stdout, stderr) = run_ghv(&["solve", p.to_str().unwrap(), "--json"]);
     let _ = std::fs::remove_file(&p);
-    let stderr = String::from_utf8_lossy(&out.stderr);
     eprintln!(
-        "[cli] unreachable target: {:?} after {:.1} s: {stderr}",
-        status.code(),
+        "[cli] unreachable target: {code:?} after {:.2} s: {stderr}",
         t0.elapsed().as_secs_f64()
     );
-    assert_eq!(status.code(), Some(1), "stderr: {stderr}");
+    assert_eq!(code, Some(1), "stderr: {stderr}");
     assert!(
-        stderr.contains("solve failed"),
+        stderr.contains("solve failed: infeasible target (target_mach)") && stderr.contains("Mach"),
         "reason on stderr: {stderr}"
     );
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!(v["converged"], serde_json::Value::Bool(false));
+    assert_eq!(v["status"], "Infeasible");
+    assert_eq!(v["infeasible"]["condition"], "target_mach");
+    assert_eq!(v["infeasible"]["max_mach"].as_f64(), Some(24.0));
+    assert!(v["infeasible"]["mach"].as_f64().unwrap() > 24.09);
 }
 
 // ---------------------------------------------------------------------------------------------

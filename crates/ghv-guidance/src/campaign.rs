@@ -12,7 +12,7 @@
 //!   ([`clopper_pearson_lower`]), the final-weight spread, the worst terminal errors.
 
 use crate::scenario::{Scenario, ScenarioError};
-use crate::sim::{simulate_with, Nominal, SimError, SimOptions};
+use crate::sim::{percentile, simulate_with, Nominal, SimError, SimOptions};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -310,6 +310,11 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
+    /// Uniform on [a, b) (the same bits as `a + (b - a) * uniform()`).
+    pub fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.uniform()
+    }
+
     /// Standard normal (Box-Muller, the cosine branch; two uniforms per draw).
     pub fn normal(&mut self) -> f64 {
         let u1 = 1.0 - self.uniform(); // (0, 1]: the log is finite
@@ -469,14 +474,6 @@ pub struct Summary {
     pub max_cycle_ms: f64,
     /// Ids of the runs that did not meet the targets.
     pub failed_ids: Vec<u64>,
-}
-
-/// Percentile `p` (0..1) of sorted values, linear between order statistics.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let x = p * (sorted.len() - 1) as f64;
-    let (i, f) = (x.floor() as usize, x - x.floor());
-    let j = (i + 1).min(sorted.len() - 1);
-    sorted[i] + f * (sorted[j] - sorted[i])
 }
 
 fn spread(v: &[f64]) -> Option<Spread> {

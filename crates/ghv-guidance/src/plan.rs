@@ -3,13 +3,15 @@
 
 pub use crate::config::{CAP, DEFAULT_INTERVALS};
 pub use crate::models::ModelSet;
+use crate::models::MODEL_KEYS;
 use crate::scenario::Scenario;
 use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
-    cold_start, goal_eps_roll, optimal_control, solve_cold, split, AscentWorkspace, ColdPath,
-    ColdStartReport, ColdStartSettings, ContinuationSettings, OcpSettings, Params, I_TF,
+    check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
+    AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
+    ContinuationSettings, FeasibilitySettings, Grid, Infeasibility, OcpSettings, Params, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -36,8 +38,53 @@ pub enum PlanError {
         /// empty when only the Newton status is known.
         reason: String,
     },
+    /// The target fails a necessary condition of reachability (`ghv_core::ocp::check_reachable`):
+    /// refused before any continuation (exit code 1).
+    Infeasible(Infeasibility),
     /// A model or input error met during the solve.
     Model(ghv_core::Error),
+}
+
+/// A failed solve as `ghv solve --json` prints it: `converged` false, the status
+/// (`Infeasible`, or the Newton status of the last solve), the one-line message and, for an
+/// infeasible target, the condition and its numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct Failure {
+    /// Always false.
+    pub converged: bool,
+    /// "Infeasible", "ModelError" or the Newton status of the last solve.
+    pub status: String,
+    /// The message of the error (the CLI's stderr line).
+    pub message: String,
+    /// The condition an infeasible target fails, with its numbers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub infeasible: Option<Infeasibility>,
+    /// How far the infeasible target is beyond the condition's bound (ft/s of target speed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excess_ft_s: Option<f64>,
+}
+
+impl PlanError {
+    /// The failure record of a solve error (`None` for an invalid scenario, which is no solve).
+    pub fn failure(&self) -> Option<Failure> {
+        let status = match self {
+            PlanError::Scenario(_) => return None,
+            PlanError::NotConverged { status, .. } => status.clone(),
+            PlanError::Infeasible(_) => "Infeasible".into(),
+            PlanError::Model(_) => "ModelError".into(),
+        };
+        let why = match self {
+            PlanError::Infeasible(i) => Some(*i),
+            _ => None,
+        };
+        Some(Failure {
+            converged: false,
+            status,
+            message: self.to_string(),
+            infeasible: why,
+            excess_ft_s: why.map(|i| i.excess_ft_s()),
+        })
+    }
 }
 
 impl From<&ColdStartReport> for PlanError {
@@ -79,6 +126,9 @@ impl fmt::Display for PlanError {
                     "solve failed: status {status}{why} after {iterations} Newton iterations; continuation \"{link}\" reached {:.1} %",
                     100.0 * reached
                 )
+            }
+            PlanError::Infeasible(why) => {
+                write!(f, "solve failed: infeasible target ({}): {why}", why.name())
             }
             PlanError::Model(e) => write!(f, "solve failed: {e}"),
         }
@@ -163,7 +213,8 @@ pub struct Solution {
     pub newton_iterations: usize,
     /// Continuation steps taken.
     pub continuation_steps: usize,
-    /// How the solve started: "warm", or "cold (...)" saying the path and the exact symmetry
+    /// How the solve started: "warm", or "cold (...)" saying the path ("atlas:K": continued from
+    /// entry K of the solution atlas, `ghv_core::ocp::atlas`) and the exact symmetry
     /// (rotation about the polar axis, hemisphere mirror) it went through.
     pub start: String,
     /// Wall time of the solve (ms).
@@ -172,6 +223,9 @@ pub struct Solution {
     pub intervals: usize,
     /// Largest |dH/dalpha| over interior-alpha nodes (optimality check).
     pub max_abs_dh_dalpha: f64,
+    /// Derivatives of the final weight with respect to the scenario's inputs, from the
+    /// solution's multipliers ([`Sensitivities`]).
+    pub sensitivities: Sensitivities,
     /// Histories over the nodes.
     pub histories: Histories,
     /// The solver's node vectors (nondimensional), for warm starts.
@@ -180,6 +234,258 @@ pub struct Solution {
     /// The scenario parameters solved (nondimensional).
     #[serde(skip)]
     pub params: Option<Params>,
+    /// Where the nodes lie in scaled time.
+    #[serde(skip)]
+    pub grid: Grid,
+}
+
+/// Derivatives of the final weight (lb) of the optimum with respect to the scenario's inputs
+/// in interface units, from the solution's multipliers (`ghv_core::ocp::sensitivity`): the
+/// costates at t0 for the initial state, nu for the targets, the adjoint integral of
+/// dH/dtheta for the model factors. Initial speed and flight path are in the scenario's
+/// velocity frame; with the default heading (the launch azimuth of the target inclination) the
+/// target inclination moves the initial heading too, and its derivative includes that.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Sensitivities {
+    /// d W_f / d initial altitude (lb/ft).
+    pub initial_altitude_lb_per_ft: f64,
+    /// d W_f / d initial speed (lb per ft/s).
+    pub initial_speed_lb_per_ft_s: f64,
+    /// d W_f / d initial flight-path angle (lb/deg).
+    pub initial_flight_path_lb_per_deg: f64,
+    /// d W_f / d initial weight (lb/lb).
+    pub initial_weight_lb_per_lb: f64,
+    /// d W_f / d target altitude (lb/ft).
+    pub target_altitude_lb_per_ft: f64,
+    /// d W_f / d target inertial speed (lb per ft/s).
+    pub target_speed_lb_per_ft_s: f64,
+    /// d W_f / d target inclination (lb/deg).
+    pub target_inclination_lb_per_deg: f64,
+    /// d W_f / d target flight-path angle (lb/deg).
+    pub target_flight_path_lb_per_deg: f64,
+    /// d W_f / d density factor (lb per unit factor).
+    pub density_factor_lb: f64,
+    /// d W_f / d thrust factor (lb per unit factor).
+    pub thrust_factor_lb: f64,
+    /// d W_f / d CL0 factor (lb per unit factor).
+    pub cl0_factor_lb: f64,
+}
+
+impl Sensitivities {
+    /// (JSON key, value) pairs in the order of the fields.
+    pub fn items(&self) -> [(&'static str, f64); 11] {
+        [
+            (
+                "initial_altitude_lb_per_ft",
+                self.initial_altitude_lb_per_ft,
+            ),
+            ("initial_speed_lb_per_ft_s", self.initial_speed_lb_per_ft_s),
+            (
+                "initial_flight_path_lb_per_deg",
+                self.initial_flight_path_lb_per_deg,
+            ),
+            ("initial_weight_lb_per_lb", self.initial_weight_lb_per_lb),
+            ("target_altitude_lb_per_ft", self.target_altitude_lb_per_ft),
+            ("target_speed_lb_per_ft_s", self.target_speed_lb_per_ft_s),
+            (
+                "target_inclination_lb_per_deg",
+                self.target_inclination_lb_per_deg,
+            ),
+            (
+                "target_flight_path_lb_per_deg",
+                self.target_flight_path_lb_per_deg,
+            ),
+            ("density_factor_lb", self.density_factor_lb),
+            ("thrust_factor_lb", self.thrust_factor_lb),
+            ("cl0_factor_lb", self.cl0_factor_lb),
+        ]
+    }
+}
+
+/// How one input of [`Sensitivities`] moves the problem.
+#[derive(Clone, Copy)]
+enum Move {
+    /// A field of the guidance configuration (the initial state or the target).
+    Config(fn(&mut crate::GuidanceConfig, f64)),
+    /// The initial weight (lb), as the initial mass at unchanged scales.
+    Weight,
+    /// A model factor: density, thrust, CL0.
+    Factor(usize),
+}
+
+/// The inputs in the order of [`Sensitivities::items`], each with the step of its linear tf
+/// response.
+const MOVES: [(Move, f64); 11] = [
+    (Move::Config(|c, e| c.initial_altitude_ft += e), 10.0),
+    (Move::Config(|c, e| c.initial_speed_ft_s += e), 0.1),
+    (Move::Config(|c, e| c.initial_flight_path_deg += e), 1e-3),
+    (Move::Weight, 10.0),
+    (Move::Config(|c, e| c.target_altitude_ft += e), 10.0),
+    (Move::Config(|c, e| c.target_speed_ft_s += e), 0.1),
+    (Move::Config(|c, e| c.target_inclination_deg += e), 1e-3),
+    (Move::Config(|c, e| c.target_flight_path_deg += e), 1e-3),
+    (Move::Factor(0), 1e-3),
+    (Move::Factor(1), 1e-3),
+    (Move::Factor(2), 1e-3),
+];
+
+/// The models with factor `j` (density, thrust, CL0) moved by `e`, built directly (a step may
+/// leave the `[model]` input range, not the models').
+fn factor_moved(set: &ModelSet, j: usize, e: f64) -> ModelSet {
+    let mut m = set.clone();
+    match j {
+        0 => m.atmosphere.density_factor += e,
+        1 => m.engine.thrust_factor += e,
+        _ => m.aero.cl0_factor += e,
+    }
+    m
+}
+
+/// The sensitivities of the converged solution in `ws` (see [`Sensitivities`] and
+/// `ghv_core::ocp::sensitivity`): explicit terms (P(t0) . dx0/dc, nu . dPsi/dc, the adjoint
+/// integral) plus H_bar dtf/dc, the term of the discrete problem's final-time condition.
+/// The adjoint sum weighs the uniform grid's intervals: on a graded `Planner::grid` the factor
+/// rows are approximate (left for later; scenarios and `ghv simulate` use the uniform grid).
+///
+/// The initial state x0 is a closed-form function of the interface inputs (position and
+/// velocity from altitude, speed, angles; the Earth-relative conversion; the launch azimuth);
+/// its partials dx0/dc come from central differences of that map (steps below), whose error
+/// (rounding over the step, about 1e-10 relative) is far below the solve's. The model factors
+/// enter the equations of motion linearly (density scales q-bar, thrust and fuel flow; the
+/// thrust factor thrust and fuel flow; the CL0 factor C_L and through it C_A and C_N), so
+/// df/dtheta is the central secant over a half-unit step, exact for an affine dependence up to
+/// rounding (a test checks the linearity).
+#[allow(clippy::too_many_arguments)]
+fn sensitivities(
+    ws: &mut AscentWorkspace<CAP>,
+    set: &ModelSet,
+    sc: &Scenario,
+    goal: &Params,
+    env: &Environment,
+    settings: &OcpSettings,
+    nodes: &[[f64; ghv_core::ocp::NY]],
+) -> Result<Sensitivities, PlanError> {
+    let cfg = sc.guidance_config()?;
+    let w0 = env.scales.weight0_lb;
+    let y0 = &nodes[0];
+    let p0: [f64; 7] = core::array::from_fn(|i| y0[7 + i]);
+    // P(t0) . dx0/dc by central differences of the interface-to-x0 map.
+    let x0_of = |c: &crate::GuidanceConfig| -> Result<[f64; 7], PlanError> {
+        let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
+        Ok(p.initial_state()?)
+    };
+    let dx0 = |step: f64, set_q: fn(&mut crate::GuidanceConfig, f64)| {
+        let (mut a, mut b) = (cfg, cfg);
+        set_q(&mut a, step);
+        set_q(&mut b, -step);
+        let (xa, xb) = (x0_of(&a)?, x0_of(&b)?);
+        Ok::<f64, PlanError>((0..7).map(|i| p0[i] * (xa[i] - xb[i]) / (2.0 * step)).sum())
+    };
+    let d_alt = dx0(1.0, |c, e| c.initial_altitude_ft += e)?;
+    let d_speed = dx0(1e-2, |c, e| c.initial_speed_ft_s += e)?;
+    let d_fpa = dx0(1e-5, |c, e| c.initial_flight_path_deg += e)?;
+    let d_heading_incl = dx0(1e-5, |c, e| c.target_inclination_deg += e)?;
+    let yf: [f64; ghv_core::ocp::NY] = nodes[nodes.len() - 1];
+    let g = ghv_core::ocp::target_gradient(&goal.target, &yf);
+    // Model factors: the adjoint integral with df/dtheta from the factor-perturbed models.
+    let f0 = set.factors();
+    let steps = [
+        0.5 * f0.density_factor,
+        0.5 * f0.thrust_factor,
+        0.5 * f0.cl0_factor.abs().max(1.0),
+    ];
+    let plus: Vec<ModelSet> = (0..3).map(|j| factor_moved(set, j, steps[j])).collect();
+    let minus: Vec<ModelSet> = (0..3).map(|j| factor_moved(set, j, -steps[j])).collect();
+    let models = set.models();
+    let throttle = settings.throttle;
+    let hints: Vec<f64> = ws.controls[..nodes.len()].iter().map(|c| c.roll).collect();
+    let node_vecs: Vec<ghv_core::ocp::Node> = nodes
+        .iter()
+        .map(|n| ghv_core::ocp::Node::from_column_slice(n))
+        .collect();
+    let (factors, h_bar) = ghv_core::ocp::adjoint_integral::<3>(&node_vecs, |k, x, p| {
+        let hint = hints.get(k).copied().unwrap_or(0.0);
+        let sol = optimal_control(&models, env, settings, x, p, hint)?;
+        let u = Control {
+            alpha: sol.alpha,
+            roll: sol.roll,
+        };
+        let (f, _) = state_derivative(&models, env, x, &u, throttle)?;
+        let mut out = [[0.0; 7]; 3];
+        for j in 0..3 {
+            let (fa, _) = state_derivative(&plus[j].models(), env, x, &u, throttle)?;
+            let (fb, _) = state_derivative(&minus[j].models(), env, x, &u, throttle)?;
+            for i in 0..7 {
+                out[j][i] = (fa[i] - fb[i]) / (2.0 * steps[j]);
+            }
+        }
+        Ok((f, out))
+    })?;
+    let per_deg = 1.0 / DEG;
+    // The explicit terms, d W_f / d c at fixed tf (lb per interface unit).
+    let explicit = [
+        w0 * d_alt,
+        w0 * d_speed,
+        w0 * d_fpa,
+        // W_f = W0 m_f and the dynamics depend on the mass only through m W0: d W_f / d W0 is
+        // Pm(t0).
+        p0[6],
+        w0 * g[0] / R0_FT,
+        w0 * g[1] / ghv_core::units::speed_unit_ft_s(),
+        w0 * (g[2] * per_deg + d_heading_incl),
+        w0 * g[3] * per_deg,
+        w0 * factors[0],
+        w0 * factors[1],
+        w0 * factors[2],
+    ];
+    // The final-time term H_bar dtf/dc, dtf/dc from the linear response of the solved system.
+    let m = nodes.len() - 1;
+    ws.m = m;
+    for (k, n) in node_vecs.iter().enumerate() {
+        ws.nodes[k] = *n;
+    }
+    let mut out = [0.0; 11];
+    for (i, &(mv, e)) in MOVES.iter().enumerate() {
+        let mut dtf = [0.0; 2];
+        for (slot, sign) in [(0, 1.0), (1, -1.0)] {
+            let moved;
+            let a = match mv {
+                Move::Config(set_q) => {
+                    let mut c = cfg;
+                    set_q(&mut c, sign * e);
+                    let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
+                    p.ascent(models, env.scales, settings)?
+                }
+                Move::Weight => {
+                    let mut a = goal.ascent(models, env.scales, settings)?;
+                    a.x0[6] += sign * e / w0;
+                    a
+                }
+                Move::Factor(j) => {
+                    moved = factor_moved(set, j, sign * e);
+                    goal.ascent(moved.models(), env.scales, settings)?
+                }
+            };
+            dtf[slot] = ws.linear_tf_step(&a)?;
+        }
+        let dtf_dc = (dtf[0] - dtf[1]) / (2.0 * e);
+        // Nondimensional mass per unit c; the weight's row is already per lb.
+        let scale = if matches!(mv, Move::Weight) { 1.0 } else { w0 };
+        out[i] = explicit[i] + scale * h_bar * dtf_dc;
+    }
+    Ok(Sensitivities {
+        initial_altitude_lb_per_ft: out[0],
+        initial_speed_lb_per_ft_s: out[1],
+        initial_flight_path_lb_per_deg: out[2],
+        initial_weight_lb_per_lb: out[3],
+        target_altitude_lb_per_ft: out[4],
+        target_speed_lb_per_ft_s: out[5],
+        target_inclination_lb_per_deg: out[6],
+        target_flight_path_lb_per_deg: out[7],
+        density_factor_lb: out[8],
+        thrust_factor_lb: out[9],
+        cl0_factor_lb: out[10],
+    })
 }
 
 /// Owns the models and the workspace; reuse it for many solves.
@@ -191,6 +497,9 @@ pub struct Planner {
     pub continuation: ContinuationSettings,
     /// Print every continuation step to stderr.
     pub verbose: bool,
+    /// Where the nodes lie in scaled time (the grid stays fixed for a solve and its
+    /// refinements; `Grid::Uniform` by default).
+    pub grid: Grid,
 }
 
 impl Default for Planner {
@@ -207,6 +516,7 @@ impl Planner {
             models: ModelSet::default(),
             continuation: ContinuationSettings::default(),
             verbose: false,
+            grid: Grid::Uniform,
         }
     }
 
@@ -215,8 +525,28 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
-        let m = sc.solver.intervals();
-        let base = OcpSettings::for_models(&self.models.models());
+        // The scenario's `[model]` factors on the planner's models (the truth's path too).
+        let set = self
+            .models
+            .with_factors(&sc.model, &MODEL_KEYS)
+            .map_err(crate::ScenarioError::from)?;
+        let base = OcpSettings::for_models(&set.models());
+        // The bank limit: a warm start solves with it directly (its previous solution is
+        // expected to have it); a cold solve finds the unconstrained optimum first and then
+        // continues the limit onto it (below).
+        let max_roll = sc.constraints.max_roll()?;
+        let warm_base = OcpSettings { max_roll, ..base };
+        // Necessary conditions first (milliseconds): a target no solution can reach is refused
+        // with the condition and its margin instead of a failed continuation.
+        let reach = check_reachable(
+            &set.models(),
+            base.throttle,
+            &goal,
+            &FeasibilitySettings::default(),
+        )?;
+        if let Some(why) = reach.verdict {
+            return Err(PlanError::Infeasible(why));
+        }
         let (iterations, steps, last, start) = match warm.and_then(|w| w.params.map(|p| (w, p))) {
             Some((w, wp)) => {
                 // Without an explicit grid a warm start keeps the previous solution's (which
@@ -235,11 +565,12 @@ impl Planner {
                 let mut grid = m;
                 let mut its = 0;
                 let c = loop {
-                    self.ws.load(&w.nodes, None, grid)?;
-                    let models = self.models.models();
+                    self.ws.grid = self.grid;
+                    self.ws.load_on(&w.nodes, None, w.grid, grid)?;
+                    let models = set.models();
                     let mut c = self.ws.continuation(
                         |s| {
-                            let mut b = base;
+                            let mut b = warm_base;
                             b.eps_roll = r0 + s * (r1 - r0);
                             Params::blend(&wp, &goal, s).ascent(models, scales, &b)
                         },
@@ -265,57 +596,48 @@ impl Planner {
                 (c.newton_iterations, c.steps, c.last, "warm".to_string())
             }
             None => {
-                let cs = ColdStartSettings {
-                    continuation: self.continuation,
-                    ..ColdStartSettings::default()
-                };
-                let models = self.models.models();
-                let verbose = self.verbose;
-                let (r, path, sym) = solve_cold(
-                    &mut self.ws,
-                    models,
-                    scales,
-                    &base,
-                    &goal,
-                    m,
-                    sc.solver.max_intervals(),
-                    &cs,
-                    |link, s, r| {
-                        if verbose {
-                            eprintln!(
-                                "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                                r.status, r.iterations, r.residual
-                            );
+                let (r, start) = self.cold(&set, scales, &base, &goal, sc)?;
+                let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
+                let mut start = start;
+                if max_roll < core::f64::consts::PI {
+                    match self.bank_limit(&set, &goal, scales, &base, max_roll) {
+                        Ok(c) => {
+                            its += c.newton_iterations;
+                            steps += c.steps;
+                            last = c.last;
                         }
-                    },
-                )?;
-                if !r.converged() {
-                    return Err(PlanError::from(&r));
+                        Err(PlanError::NotConverged { .. }) => {
+                            // The continuation in the limit crossed a control switch it could
+                            // not follow: solve cold with the limit on all along (the stored
+                            // solution's path keeps it from where it first binds).
+                            let (r2, s2) = self.cold(&set, scales, &warm_base, &goal, sc)?;
+                            its += r2.newton_iterations;
+                            steps += r2.steps;
+                            last = r2.last;
+                            start = format!("{s2}, bank limit on all along");
+                        }
+                        Err(e) => return Err(e),
+                    }
                 }
-                let from = match path {
-                    ColdPath::StoredSeed => "from the stored nominal solution",
-                    ColdPath::Chain => "full continuation chain",
-                };
-                // The exact symmetry the solve went through (`solve_cold`), if any.
-                let start = match (sym.rotation != 0.0, sym.mirrored) {
-                    (false, false) => format!("cold ({from})"),
-                    (rot, mir) => format!(
-                        "cold ({from}, solved {}{}{} and mapped back exactly)",
-                        if rot {
-                            format!("rotated {:.3} deg about the polar axis", sym.rotation * DEG)
-                        } else {
-                            String::new()
-                        },
-                        if rot && mir { ", " } else { "" },
-                        if mir { "mirrored z -> -z" } else { "" },
-                    ),
-                };
-                (r.newton_iterations, r.steps, r.last, start)
+                (its, steps, last, start)
             }
         };
         let elapsed = t0.elapsed().as_secs_f64() * 1e3;
         let m = self.ws.m;
-        let mut sol = self.summarize(sc, &goal, scales, m, &last)?;
+        let mut sol = self.summarize(&set, sc, &goal, scales, m, &last, max_roll)?;
+        let env = Environment {
+            scales,
+            omega: goal.omega,
+        };
+        let settings = OcpSettings {
+            alpha_min: goal.alpha_min,
+            alpha_max: goal.alpha_max,
+            eps_roll: goal_eps_roll(&goal),
+            max_roll,
+            ..OcpSettings::for_models(&set.models())
+        };
+        sol.sensitivities =
+            sensitivities(&mut self.ws, &set, sc, &goal, &env, &settings, &sol.nodes)?;
         sol.newton_iterations = iterations;
         sol.continuation_steps = steps;
         sol.start = start;
@@ -323,15 +645,139 @@ impl Planner {
         Ok(sol)
     }
 
+    /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
+    fn cold(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        base: &OcpSettings,
+        goal: &Params,
+        sc: &Scenario,
+    ) -> Result<(ColdStartReport, String), PlanError> {
+        let m = sc.solver.intervals();
+        let cs = ColdStartSettings {
+            continuation: self.continuation,
+            ..ColdStartSettings::default()
+        };
+        let models = set.models();
+        let verbose = self.verbose;
+        let pb = ColdProblem {
+            base: *base,
+            m_max: sc.solver.max_intervals(),
+            settings: cs,
+            ..ColdProblem::new(models, scales, *goal, m)
+        }
+        .with_log(|link: ColdStage, s: f64, r: &BvpReport| {
+            if verbose {
+                eprintln!(
+                    "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                    r.status, r.iterations, r.residual
+                );
+            }
+        });
+        // The stored solution is loaded onto this grid (`AscentWorkspace::load`).
+        self.ws.grid = self.grid;
+        let (r, path, sym) = solve_cold(&mut self.ws, pb)?;
+        if !r.converged() {
+            return Err(PlanError::from(&r));
+        }
+        let from = match path {
+            ColdPath::StoredSeed => "from the stored nominal solution".to_string(),
+            ColdPath::Chain => "full continuation chain".to_string(),
+            ColdPath::Atlas(k) => format!("atlas:{k}"),
+        };
+        // The exact symmetry the solve went through (`solve_cold`), if any.
+        let start = match (sym.rotation != 0.0, sym.mirrored) {
+            (false, false) => format!("cold ({from})"),
+            (rot, mir) => format!(
+                "cold ({from}, solved {}{}{} and mapped back exactly)",
+                if rot {
+                    format!("rotated {:.3} deg about the polar axis", sym.rotation * DEG)
+                } else {
+                    String::new()
+                },
+                if rot && mir { ", " } else { "" },
+                if mir { "mirrored z -> -z" } else { "" },
+            ),
+        };
+        Ok((r, start))
+    }
+
+    /// Continues the bank limit |roll| <= pi + s (max_roll - pi), s from 0 to 1, from the
+    /// unconstrained solution in the workspace onto the constrained arcs (the maximizing roll
+    /// clamped, `ghv_core::ocp::control::clamp_roll`), as the alpha bound is handled. Nothing
+    /// to do when that solution already keeps the limit (it is then the constrained optimum).
+    fn bank_limit(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        base: &OcpSettings,
+        max_roll: f64,
+    ) -> Result<ghv_core::ocp::ContinuationReport, PlanError> {
+        let m = self.ws.m;
+        let worst = self.ws.controls[..=m]
+            .iter()
+            .fold(0.0f64, |a, c| a.max(c.roll.abs()));
+        let mut rep = ghv_core::ocp::ContinuationReport {
+            status: ghv_core::ocp::ContinuationStatus::Converged,
+            reached: 1.0,
+            steps: 0,
+            failures: 0,
+            newton_iterations: 0,
+            last: BvpReport::new(ghv_core::bvp::BvpStatus::Converged),
+            local_extremal: false,
+        };
+        if worst <= max_roll {
+            return Ok(rep);
+        }
+        let models = set.models();
+        let pi = core::f64::consts::PI;
+        let eps_roll = goal_eps_roll(goal);
+        let verbose = self.verbose;
+        rep = self.ws.continuation(
+            |s| {
+                let b = OcpSettings {
+                    max_roll: pi + s * (max_roll - pi),
+                    eps_roll,
+                    ..*base
+                };
+                goal.ascent(models, scales, &b)
+            },
+            &self.continuation,
+            |s, r, _| {
+                if verbose {
+                    eprintln!(
+                        "  {:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                        "bank limit", r.status, r.iterations, r.residual
+                    );
+                }
+            },
+        )?;
+        if !rep.converged() {
+            return Err(PlanError::NotConverged {
+                status: format!("{:?}", rep.last.status),
+                iterations: rep.newton_iterations,
+                link: "bank limit".into(),
+                reached: rep.reached,
+                reason: rep.status.to_string(),
+            });
+        }
+        Ok(rep)
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn summarize(
         &self,
+        set: &ModelSet,
         sc: &Scenario,
         goal: &Params,
         scales: Scales,
         m: usize,
         last: &BvpReport,
+        max_roll: f64,
     ) -> Result<Solution, PlanError> {
-        let models = self.models.models();
+        let models = set.models();
         let env = Environment {
             scales,
             omega: goal.omega,
@@ -342,6 +788,7 @@ impl Planner {
             alpha_min: goal.alpha_min,
             alpha_max: goal.alpha_max,
             eps_roll: goal_eps_roll(goal),
+            max_roll,
             ..OcpSettings::for_models(&models)
         };
         let nodes: Vec<[f64; ghv_core::ocp::NY]> = self
@@ -374,7 +821,10 @@ impl Planner {
         let mut max_dh: f64 = 0.0;
         let mut roll_hint = 0.0;
         for (k, y) in nodes.iter().enumerate() {
-            let t = tf * k as f64 / m as f64;
+            let t = match self.ws.grid {
+                Grid::Uniform => tf * k as f64 / m as f64,
+                g => tf * g.node_time(k, m),
+            };
             let (x, p) = split(y);
             let sol = optimal_control(&models, &env, &settings, &x, &p, roll_hint)?;
             roll_hint = sol.roll;
@@ -451,9 +901,11 @@ impl Planner {
             solve_time_ms: 0.0,
             intervals: m,
             max_abs_dh_dalpha: max_dh,
+            sensitivities: Sensitivities::default(),
             histories: h,
             nodes,
             params: Some(*goal),
+            grid: self.ws.grid,
         })
     }
 }
@@ -468,16 +920,7 @@ pub fn regenerate_seed_source() -> Result<String, PlanError> {
     let goal = seed_params();
     let m = ghv_core::ocp::SEED_CHAIN_INTERVALS;
     let mut ws = AscentWorkspace::<CAP>::new_boxed();
-    let r = cold_start(
-        &mut ws,
-        models,
-        scales,
-        &OcpSettings::for_models(&models),
-        &goal,
-        m,
-        &ColdStartSettings::default(),
-        |_, _, _| {},
-    )?;
+    let r = cold_start(&mut ws, ColdProblem::new(models, scales, goal, m))?;
     if !r.converged() {
         return Err(PlanError::from(&r));
     }

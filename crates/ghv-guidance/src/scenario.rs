@@ -4,7 +4,8 @@
 //! (85,000 ft, 5,500 ft/s, 280,000 lb to 130,000 ft, 14,000 ft/s, 51.6 deg, 0 deg) and the
 //! defaults documented on each field filling in what is not given (launch from Kennedy Space
 //! Center, inertial velocity on the launch azimuth of the target inclination, rotating Earth,
-//! no constraints, no wind, unperturbed models). Unknown keys are rejected.
+//! no constraints, no wind, unperturbed models (`[model]` and `[truth]` factors 1)). Unknown keys
+//! are rejected.
 
 pub use crate::config::alpha_envelope_deg;
 use crate::config::{ConfigError, GuidanceConfig, TruthConfig};
@@ -26,6 +27,9 @@ pub struct Scenario {
     pub earth: Earth,
     /// Optional path constraints.
     pub constraints: Constraints,
+    /// Constant factors on the planning models (`ghv solve`, Python `solve`): a plan for a
+    /// perturbed model, the same factors `[truth]` applies to the simulated vehicle.
+    pub model: crate::models::ModelFactors,
     /// Solver options.
     pub solver: SolverSpec,
     /// Closed-loop guidance options (`ghv simulate`).
@@ -199,7 +203,7 @@ impl Default for Earth {
     }
 }
 
-/// `[constraints]`: angle-of-attack bounds, each optional.
+/// `[constraints]`: angle-of-attack bounds and a bank limit, each optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Constraints {
@@ -209,6 +213,23 @@ pub struct Constraints {
     /// Upper alpha bound (deg) of Eq. (4.83), default the model's 21.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha_max_deg: Option<f64>,
+    /// Bank limit |bank| <= max_bank_deg about the air-relative velocity (deg; none by default;
+    /// 90: the vehicle flies upright). Honored by `ghv solve` (not yet by the guidance re-plans).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_bank_deg: Option<f64>,
+}
+
+impl Constraints {
+    /// The bank limit in radians (pi: none), checked.
+    pub fn max_roll(&self) -> Result<f64, ScenarioError> {
+        match self.max_bank_deg {
+            None => Ok(core::f64::consts::PI),
+            Some(b) => {
+                check("constraints.max_bank_deg", b, 1e-3, 180.0)?;
+                Ok(b / ghv_core::units::DEG)
+            }
+        }
+    }
 }
 
 /// `[solver]`.
@@ -263,6 +284,9 @@ pub struct GuidanceSpec {
     pub throttle_min: f64,
     /// Newton iterations one guidance cycle may spend over all its re-plan attempts.
     pub max_cycle_iterations: usize,
+    /// Real-time iterations: one Newton step per cycle, the full re-solve when the convergence
+    /// monitor refuses it.
+    pub real_time_iterations: bool,
     /// How the last plan is flown when no re-plan runs: "track" (default), "speed" or "time"
     /// (the literal Sec. 7.2 rule; see `config::TailMode`).
     pub tail: crate::config::TailMode,
@@ -279,6 +303,7 @@ impl Default for GuidanceSpec {
             qbar_lookahead_s: 5.0,
             throttle_min: 0.1,
             max_cycle_iterations: crate::config::CYCLE_ITERATIONS,
+            real_time_iterations: crate::config::REAL_TIME_ITERATIONS,
             tail: crate::config::TailMode::Track,
         }
     }
@@ -506,6 +531,7 @@ impl Scenario {
             qbar_lookahead_s: g.qbar_lookahead_s,
             throttle_min: g.throttle_min,
             max_cycle_iterations: g.max_cycle_iterations,
+            real_time_iterations: g.real_time_iterations,
             tail: g.tail,
         };
         cfg.validate()?;
@@ -541,6 +567,8 @@ impl Scenario {
     /// Checks every value's range and the obvious infeasibilities.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.guidance_config()?;
+        self.constraints.max_roll()?;
+        self.model.validate()?;
         self.truth_config()?;
         let to = &self.tolerance;
         check("tolerance.altitude_ft", to.altitude_ft, 0.0, 1e6)?;

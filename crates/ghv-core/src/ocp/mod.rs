@@ -16,6 +16,7 @@
 //!
 //! # Layout
 //! One stage per file, imports running one way (each file uses only those above it):
+//! - `grid.rs`: where the nodes lie in scaled time (`Grid`: uniform or graded);
 //! - `settings.rs`: `OcpSettings`, the vehicle's `Envelope` (from the models) and the control
 //!   search's `ControlSearchSettings`;
 //! - [`control`]: the optimal control at one point;
@@ -26,23 +27,33 @@
 //! - `params.rs`: the scenario parameters a continuation moves between (`Params`);
 //! - `workspace.rs`: the caller-owned `AscentWorkspace` (the Newton solve, loading a solution,
 //!   resampling);
+//! - `feasibility.rs`: necessary conditions of reachability checked before a solve
+//!   (`check_reachable`, `Infeasibility`);
 //! - `continuation.rs`: the continuation driver (`ContinuationSettings`, `ContinuationStatus`);
 //! - `cold_start.rs`: the chain of continuations from nothing (`ColdStartLink`,
 //!   `ColdStartSettings`, `ColdStartStatus`);
 //! - [`seed`]: the stored nominal solution; `stored_seed.rs`: cold solves from it (`solve_cold`);
-//! - `secant.rs`: the dissertation's secant iteration on the final time.
+//! - [`atlas`]: the stored solution atlas and continuation from its entries (used by
+//!   `solve_cold` first);
+//! - `secant.rs`: the dissertation's secant iteration on the final time;
+//! - `sensitivity.rs`: gradients of the final mass from a solution's multipliers
+//!   (`target_gradient`, `adjoint_integral`, `AscentWorkspace::linear_tf_step`).
 //!
 //! Every public item is re-exported here: `ghv_core::ocp::AscentWorkspace` and so on.
 
+pub mod atlas;
 pub mod control;
 pub mod guess;
 pub mod seed;
 
 mod cold_start;
 mod continuation;
+mod feasibility;
+mod grid;
 mod params;
 mod problem;
 mod secant;
+mod sensitivity;
 mod settings;
 mod stored_seed;
 mod workspace;
@@ -53,17 +64,21 @@ use crate::Error;
 use nalgebra::SVector;
 
 pub use cold_start::{
-    cold_start, seed_flight, ColdStartLink, ColdStartReport, ColdStartSettings, ColdStartStatus,
+    cold_start, seed_flight, ColdProblem, ColdStage, ColdStartLink, ColdStartReport,
+    ColdStartSettings, ColdStartStatus, NoLog,
 };
 pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus};
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
+pub use feasibility::{check_reachable, FeasibilitySettings, Infeasibility, Reachability};
+pub use grid::{GradedGrid, Grid};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
+pub use sensitivity::{adjoint_integral, target_gradient};
 pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
 pub use stored_seed::{
-    cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdStage, ColdSymmetry,
-    SEED_CHAIN_INTERVALS,
+    cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,
+    MAX_ATLAS_TRIES, SEED_CHAIN_INTERVALS,
 };
 pub use workspace::AscentWorkspace;
 
@@ -262,6 +277,15 @@ pub fn control_sensitivity(d: &PointDerivs, sol: &ControlSolution) -> [[f64; 14]
     };
     let huu = d.huu;
     let scale = 1.0 + huu[0][0].abs() + huu[1][1].abs();
+    if sol.roll_bound != 0 {
+        // Roll on the bank limit: fixed there, as alpha on a bound; alpha alone if interior.
+        if sol.bound == 0 && huu[0][0] < -1e-14 * scale {
+            for c in 0..14 {
+                out[0][c] = -rhs(0, c) / huu[0][0];
+            }
+        }
+        return out;
+    }
     if sol.bound == 0 {
         let det = huu[0][0] * huu[1][1] - huu[0][1] * huu[1][0];
         if det.abs() > 1e-12 * scale * scale && huu[0][0] < 0.0 {

@@ -23,6 +23,7 @@ from ghv._campaign import CampaignResult, campaign
 from ghv._ghv import (
     MAX_INTERVALS,
     ConvergenceError,
+    InfeasibleError,
     ModelError,
     Scenario,
     ScenarioError,
@@ -40,6 +41,7 @@ __all__ = [
     "MAX_INTERVALS",
     "CampaignResult",
     "ConvergenceError",
+    "InfeasibleError",
     "ModelError",
     "Scenario",
     "ScenarioError",

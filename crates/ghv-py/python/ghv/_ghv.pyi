@@ -26,6 +26,15 @@ class ConvergenceError(RuntimeError):
     link: str
     reached: float
 
+class InfeasibleError(ConvergenceError):
+    """A target refused before the solve: it fails a necessary condition of reachability
+    (``condition``: ``target_mach`` or ``thrust_drag``; ``status`` is ``"Infeasible"``)."""
+
+    condition: str
+    target_speed_ft_s: float
+    max_speed_ft_s: float
+    excess_ft_s: float
+
 class SimulationError(RuntimeError):
     """A simulation that could not complete its flight (a truth model left its envelope, ...)."""
 
@@ -96,6 +105,10 @@ class Solution:
     @property
     def max_abs_dh_dalpha(self) -> float: ...
     @property
+    def sensitivities(self) -> Dict[str, float]:
+        """d(final weight) per unit of each input (lb/ft, lb per ft/s, lb/deg, lb/lb, lb per factor)."""
+        ...
+    @property
     def scenario(self) -> Scenario: ...
     @property
     def histories(self) -> Dict[str, _Array]: ...
@@ -152,6 +165,8 @@ class SimResult:
     def replan_failures(self) -> int: ...
     @property
     def replan_ms_median(self) -> float: ...
+    @property
+    def replan_ms_p99(self) -> float: ...
     @property
     def replan_ms_max(self) -> float: ...
     @property
