@@ -192,7 +192,7 @@ impl CampaignSpec {
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
         let mut table: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| bad("", e.message().to_string()))?;
+            .map_err(|e: toml::de::Error| bad("", crate::scenario::toml_message(&e)))?;
         let mut settings = CampaignSettings::default();
         if let Some(c) = table.remove("campaign") {
             let c = c

@@ -472,7 +472,7 @@ impl Scenario {
             // toml names an unknown field in its message; for a bad value, name the key from
             // the line the error points at (its `[table]` and the text before `=`).
             let key = e.span().map(|r| key_at(text, r.start)).unwrap_or_default();
-            bad(&key, e.message().to_string())
+            bad(&key, toml_message(&e))
         })?;
         s.validate()?;
         Ok(s)
@@ -577,6 +577,17 @@ impl Scenario {
         check("tolerance.inclination_deg", to.inclination_deg, 0.0, 90.0)?;
         self.faults.validate()?;
         Ok(())
+    }
+}
+
+/// The message of a TOML syntax error, never empty (toml gives an empty one for some inputs,
+/// e.g. a lone carriage return: found by the property tests).
+pub fn toml_message(e: &toml::de::Error) -> String {
+    let m = e.message().trim();
+    match (m.is_empty(), e.span()) {
+        (false, _) => m.to_string(),
+        (true, Some(r)) => format!("invalid TOML at byte {}", r.start),
+        (true, None) => "invalid TOML".to_string(),
     }
 }
 

@@ -49,7 +49,7 @@ pub fn from_table(t: Table) -> Result<CoreScenario, Error> {
         Value::Table(v)
             .try_into::<CoreScenario>()
             .map(|_| ())
-            .map_err(|e| bad_key(key, e.message().to_string()))
+            .map_err(|e| bad_key(key, ghv_guidance::scenario::toml_message(&e)))
     };
     for (k, v) in &t {
         let shallow = match v {
@@ -69,7 +69,7 @@ pub fn from_table(t: Table) -> Result<CoreScenario, Error> {
     }
     let sc: CoreScenario = Value::Table(t)
         .try_into()
-        .map_err(|e| bad_key("", e.message().to_string()))?;
+        .map_err(|e| bad_key("", ghv_guidance::scenario::toml_message(&e)))?;
     sc.validate()?;
     Ok(sc)
 }
@@ -77,7 +77,7 @@ pub fn from_table(t: Table) -> Result<CoreScenario, Error> {
 /// Parses TOML text to a table (syntax errors name no key).
 fn parse(text: &str) -> Result<Table, Error> {
     text.parse::<Table>()
-        .map_err(|e| bad_key("", e.message().to_string()))
+        .map_err(|e| bad_key("", ghv_guidance::scenario::toml_message(&e)))
 }
 
 /// TOML text of a `source` argument: the file it names, or the text itself.
