@@ -14,7 +14,7 @@
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::{percentile, simulate_with, Nominal, SimError, SimOptions};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -192,7 +192,7 @@ impl CampaignSpec {
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
         let mut table: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| bad("", e.message().to_string()))?;
+            .map_err(|e: toml::de::Error| bad("", crate::scenario::toml_message(&e)))?;
         let mut settings = CampaignSettings::default();
         if let Some(c) = table.remove("campaign") {
             let c = c
@@ -328,8 +328,8 @@ pub fn run_seed(seed: u64, id: u64) -> u64 {
     SplitMix64::new(seed ^ id).next_u64()
 }
 
-/// One run's record: a line of `runs.jsonl`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One run's record: a line of `runs.jsonl` (read back by the Python front's summary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     /// Run id (0..runs).
     pub id: u64,
@@ -355,6 +355,9 @@ pub struct RunRecord {
     pub replan_failures: usize,
     /// Most Newton iterations one cycle spent.
     pub max_cycle_iterations: usize,
+    /// Commands given from the fallback (a navigation state the guidance refused): 0 when every
+    /// cycle issued a valid command from its state.
+    pub command_faults: usize,
     /// Longest re-plan wall time (ms): the one field that differs between two flights of the
     /// same run (wall clock).
     pub max_cycle_ms: f64,
@@ -379,6 +382,7 @@ pub fn run_one(spec: &CampaignSpec, nominal: &Nominal, seed: u64, id: u64) -> Ru
         replans: 0,
         replan_failures: 0,
         max_cycle_iterations: 0,
+        command_faults: 0,
         max_cycle_ms: 0.0,
         reason: None,
     };
@@ -398,6 +402,7 @@ pub fn run_one(spec: &CampaignSpec, nominal: &Nominal, seed: u64, id: u64) -> Ru
             rec.replans = r.replans;
             rec.replan_failures = r.replan_failures;
             rec.max_cycle_iterations = r.cycles.iter().map(|c| c.iterations).max().unwrap_or(0);
+            rec.command_faults = r.command_faults;
             rec.max_cycle_ms = r.replan_ms_max;
         }
         Err(e) => rec.reason = Some(e.to_string()),
@@ -463,6 +468,8 @@ pub struct Summary {
     pub replan_failures: usize,
     /// Most Newton iterations one cycle spent, over all runs.
     pub max_cycle_iterations: usize,
+    /// Fallback commands over all runs (0: every cycle of every run issued a valid command).
+    pub command_faults: usize,
     /// Longest re-plan wall time over all runs (ms).
     pub max_cycle_ms: f64,
     /// Ids of the runs that did not meet the targets.
@@ -527,6 +534,7 @@ impl Summary {
                 .map(|r| r.max_cycle_iterations)
                 .max()
                 .unwrap_or(0),
+            command_faults: records.iter().map(|r| r.command_faults).sum(),
             max_cycle_ms: records.iter().map(|r| r.max_cycle_ms).fold(0.0, f64::max),
             failed_ids: records
                 .iter()
