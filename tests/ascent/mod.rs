@@ -9,13 +9,13 @@
 //! tests are `#[ignore]`d and run by `.ci/run` with `cargo test --release -- --ignored`. The fast
 //! ones check the `ghv solve` command line on invalid scenarios.
 
+use crate::common::run_ghv;
 use crate::common::{assert_targets_met, nominal_solution, scenario, solve_logged};
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_guidance::plan::ModelSet;
 use ghv_guidance::{Scenario, Solution};
-use std::process::Command;
 
 // ---------------------------------------------------------------------------------------------
 // Re-integration of a solved control history with the RK4 propagator.
@@ -179,18 +179,6 @@ fn temp_toml(tag: &str, text: &str) -> std::path::PathBuf {
     let p = std::env::temp_dir().join(format!("ghv-it-{}-{tag}.toml", std::process::id()));
     std::fs::write(&p, text).expect("write temp scenario");
     p
-}
-
-fn run_ghv(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(args)
-        .output()
-        .expect("run ghv");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 /// Invalid scenarios exit 2 with a message naming the key (issue 4, `ghv solve` contract).

@@ -2,11 +2,11 @@
 //! spec (M = 50, 0.2 s steps, re-plans at 0.2 Hz, 4 runs), fast enough for CI. The parsing,
 //! distribution and Clopper-Pearson unit tests are in ghv-guidance (`campaign::tests`).
 
+use crate::common::run_ghv;
 use ghv_guidance::campaign::{run_campaign, run_one, CampaignSpec, RunRecord};
 use ghv_guidance::config::{GuidanceConfig, TruthConfig};
 use ghv_guidance::sim::Nominal;
 use ghv_guidance::truth::TruthSim;
-use std::process::Command;
 
 const SPEC: &str = r#"
 name = "coarse campaign"
@@ -92,18 +92,6 @@ fn truth_initial_errors_offset_the_initial_state() {
         "speed offset"
     );
     assert_close!(b.weight_lb - a.weight_lb, 1000.0, 1e-9, "weight offset");
-}
-
-fn run_ghv(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(args)
-        .output()
-        .expect("run ghv");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 fn drop_ms(line: &str) -> serde_json::Value {

@@ -129,3 +129,16 @@ pub fn nominal_solution() -> &'static Solution {
         s
     })
 }
+
+/// Runs the `ghv` binary with `args`: (exit code, stdout, stderr).
+pub fn run_ghv(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args(args)
+        .output()
+        .expect("run ghv");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}

@@ -6,22 +6,10 @@
 //! Every slow case prints one `[sim]` line: final time, weight, terminal errors, constraint
 //! margins and re-plan statistics (count, failures, median / max wall time).
 
+use crate::common::run_ghv;
 use ghv_guidance::guidance::CycleOutcome;
 use ghv_guidance::sim::{simulate, simulate_with, Nominal, SimOptions, SimResult, TailMode};
 use ghv_guidance::Scenario;
-use std::process::Command;
-
-fn run_ghv(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(args)
-        .output()
-        .expect("run ghv");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn temp_toml(tag: &str, text: &str) -> std::path::PathBuf {
     let p = std::env::temp_dir().join(format!("ghv-gd-{}-{tag}.toml", std::process::id()));
