@@ -12,6 +12,7 @@ mod ascent;
 mod campaign;
 mod docs;
 mod envelope;
+mod faults;
 mod feasibility;
 mod grid;
 mod guidance;

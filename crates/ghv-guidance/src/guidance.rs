@@ -54,7 +54,8 @@ pub const CONTINUATION_STEPS: usize = 12;
 /// Newton iteration cap of the other attempts (see [`Guidance::replan`]).
 pub const RETRY_NEWTON_ITERATIONS: usize = 10;
 
-/// A line-search stall at or below this `max |E|` (nondimensional) is accepted as converged.
+/// A line-search stall or an iteration cap at or below this `max |E|` (nondimensional) is
+/// accepted as converged.
 pub const ACCEPT_RESIDUAL: f64 = 1e-7;
 
 /// Real-time iterations: the one Newton step's plan is flown when its `max |E|` is at most
@@ -70,14 +71,30 @@ pub const TRACK_ZETA: f64 = 0.9;
 /// Largest tail-tracker alpha correction (deg).
 pub const TRACK_MAX_DALPHA_DEG: f64 = 3.0;
 
+/// Time to go (s) below which the tail tracker flies terminal targeting alone...
+pub const TRACK_TERMINAL_S: f64 = 6.0;
+/// ...blended in linearly from this time to go (s).
+pub const TRACK_TERMINAL_BLEND_S: f64 = 10.0;
+/// Largest alpha correction (deg) of the terminal targeting (blended from [`TRACK_MAX_DALPHA_DEG`]).
+pub const TRACK_TERMINAL_MAX_DALPHA_DEG: f64 = 8.0;
+/// Floor (s) of the terminal targeting's time to go: its gains stay bounded at the end.
+pub const TRACK_TERMINAL_MIN_S: f64 = 1.0;
+
 /// Largest tail roll correction steering the orbit plane (deg): large, since a plan's roll in
 /// its last seconds can be far from what the plane needs once the vehicle is off its timing.
 pub const TRACK_MAX_DROLL_DEG: f64 = 60.0;
+/// Gain of the plane steering on the inclination error over the time to go in the terminal
+/// phase (1 before it, blended as the alpha law is): above 1, so the error is gone before the
+/// end (it decays as t_go^gain) when the vehicle turns slower than the guidance's models say.
+pub const PLANE_TERMINAL_GAIN: f64 = 2.0;
 /// Newton steps on the roll of the plane steering.
 pub const PLANE_NEWTON_STEPS: usize = 2;
 /// Shortest time constant of the tail's plane steering (s): the inclination error is taken out
 /// over the time to go, but never faster than this.
 pub const TRACK_PLANE_MIN_S: f64 = 2.0;
+
+/// Shortest time (s) between the two navigation states of the measured speed rate.
+pub const SPEED_RATE_MIN_DT_S: f64 = 1e-3;
 
 /// A position this far (ft) from the last good one moved along its velocity is a jump.
 pub const NAV_JUMP_FT: f64 = 3_000.0;
@@ -338,12 +355,23 @@ enum Mode {
 /// `d(alpha) = [w^2 (h_ref - h) + 2 zeta w V (sin gamma_ref - sin gamma)] / (d a_up / d alpha)`,
 /// with the radial acceleration's alpha derivative from the guidance's (planning) models at the
 /// current state (central difference, +-0.5 deg), capped at [`TRACK_MAX_DALPHA_DEG`].
+///
+/// In the last seconds the plan's speed schedule stops telling the time left (a vehicle
+/// faster than planned, as under a thrust dispersion, reaches the final speed seconds early, before
+/// the plan's pull-up is done): with the time to go `t_go` ([`time_to_go`]) below
+/// [`TRACK_TERMINAL_BLEND_S`], the law blends into terminal targeting of the target's own
+/// altitude and climb rate, the minimum-effort double-integrator command
+/// `h_dd = 6 ZEM / t_go^2 - 2 ZEV / t_go` (ZEM = h* - h - h_dot t_go, ZEV = V* sin gamma* - h_dot,
+/// `t_go` floored at [`TRACK_TERMINAL_MIN_S`]), fully from [`TRACK_TERMINAL_S`] on, the radial
+/// acceleration `h_dd = r.a / r + (V^2 - h_dot^2) / r` under the plan's attitude taken off.
 pub fn track_correction(
     models: &Models<'_>,
     env: &Environment,
     x: &[f64; 7],
     rf: &SpeedReference,
     phi: f64,
+    target: &Target,
+    v_dot_measured: Option<f64>,
 ) -> Result<f64, Error> {
     let r = [x[0], x[1], x[2]];
     let v = [x[3], x[4], x[5]];
@@ -360,20 +388,58 @@ pub fn track_correction(
         };
         Ok(state_derivative(models, env, x, &u, phi)?.0)
     };
-    let (fp, fm) = (acc(a0 + d)?, acc(a0 - d)?);
+    let (fp, fm, f0) = (acc(a0 + d)?, acc(a0 - d)?, acc(rf.attitude.alpha)?);
     let mut a_alpha = 0.0;
+    let (mut a_up, mut v_dot) = (0.0, 0.0);
     for i in 0..3 {
         a_alpha += r[i] / rn * (fp[3 + i] - fm[3 + i]) / (2.0 * d);
+        a_up += r[i] / rn * f0[3 + i];
+        v_dot += v[i] / vn * f0[3 + i];
     }
     if a_alpha.is_nan() || a_alpha <= 1e-9 {
         return Ok(0.0);
     }
     // Nondimensional frequency: w [1/s] times the time unit.
     let w = TRACK_OMEGA_RAD_S / env.scales.time(1.0);
-    let hdd = w * w * (rf.height - (rn - 1.0))
+    let track = w * w * (rf.height - (rn - 1.0))
         + 2.0 * TRACK_ZETA * w * vn * (libm::sin(rf.gamma) - libm::sin(gamma));
-    let cap = TRACK_MAX_DALPHA_DEG / DEG;
+    let s = &env.scales;
+    let v_dot = v_dot_measured.unwrap_or(v_dot);
+    let t_go = time_to_go(target.speed, vn, v_dot, s.time(TRACK_TERMINAL_MIN_S));
+    let blend = terminal_blend(&env.scales, t_go);
+    let hdd = if blend > 0.0 {
+        let h_dot = vn * libm::sin(gamma);
+        let zem = (target.radius - rn) - h_dot * t_go;
+        let zev = target.speed * libm::sin(target.flight_path) - h_dot;
+        let terminal = 6.0 * zem / (t_go * t_go) - 2.0 * zev / t_go;
+        // The radial acceleration under the plan's attitude: gravity, lift and the centripetal
+        // term of the curved path.
+        let h_dd = a_up + (vn * vn - h_dot * h_dot) / rn;
+        (1.0 - blend) * track + blend * (terminal - h_dd)
+    } else {
+        track
+    };
+    let cap = (TRACK_MAX_DALPHA_DEG
+        + blend * (TRACK_TERMINAL_MAX_DALPHA_DEG - TRACK_MAX_DALPHA_DEG))
+        / DEG;
     Ok((hdd / a_alpha).clamp(-cap, cap))
+}
+
+/// Weight of the tail's terminal phase at time to go `t_go` (nondimensional): 0 before
+/// [`TRACK_TERMINAL_BLEND_S`], linear to 1 at [`TRACK_TERMINAL_S`].
+fn terminal_blend(s: &Scales, t_go: f64) -> f64 {
+    let (t_full, t_blend) = (s.time(TRACK_TERMINAL_S), s.time(TRACK_TERMINAL_BLEND_S));
+    ((t_blend - t_go) / (t_blend - t_full)).clamp(0.0, 1.0)
+}
+
+/// Time to go to the target speed at the current speed rate, `(V* - V) / (dV/dt)`, floored at
+/// `t_min` (and `t_min` when the vehicle is not accelerating): nondimensional.
+pub fn time_to_go(target_speed: f64, v: f64, v_dot: f64, t_min: f64) -> f64 {
+    if v_dot > 0.0 {
+        ((target_speed - v) / v_dot).max(t_min)
+    } else {
+        t_min
+    }
 }
 
 /// The tail's plane steering: the roll correction that takes the inclination error out over the
@@ -392,6 +458,7 @@ pub fn plane_correction(
     attitude: &Attitude,
     phi: f64,
     target: &Target,
+    v_dot_measured: Option<f64>,
 ) -> Result<f64, Error> {
     let r = [x[0], x[1], x[2]];
     let v = [x[3], x[4], x[5]];
@@ -423,14 +490,11 @@ pub fn plane_correction(
     let cap = TRACK_MAX_DROLL_DEG / DEG;
     let t_min = env.scales.time(TRACK_PLANE_MIN_S);
     let (i0, vdot) = rates(attitude.roll)?;
-    let to_go = if vdot > 0.0 {
-        ((target.speed - vn) / vdot).max(t_min)
-    } else {
-        t_min
-    };
+    let to_go = time_to_go(target.speed, vn, v_dot_measured.unwrap_or(vdot), t_min);
     // The target itself, not the plan's inclination at this speed: off the plan's timing its
     // last seconds' roll (often large, where the cost no longer cares) would turn the plane on.
-    let want = -(inc - target.inclination) / to_go;
+    let gain = 1.0 + (PLANE_TERMINAL_GAIN - 1.0) * terminal_blend(&env.scales, to_go);
+    let want = -gain * (inc - target.inclination) / to_go;
     // Newton on the roll (the rate goes as sin(roll)): PLANE_NEWTON_STEPS steps, capped.
     let mut droll = 0.0;
     let mut rate = i0;
@@ -476,6 +540,9 @@ pub struct Guidance {
     last_nav: NavState,
     last_cmd: Command,
     last_phi: f64,
+    /// Inertial speed rate (ft/s^2) between the last two accepted navigation states (NaN
+    /// until two are [`SPEED_RATE_MIN_DT_S`] apart): the tail's time to go.
+    speed_rate_ft_s2: f64,
     /// Newton budget of a cycle: `cfg.max_cycle_iterations` unless cut ([`Guidance::set_cycle_budget`]).
     cycle_budget: usize,
 }
@@ -538,6 +605,7 @@ impl Guidance {
             addr_of_mut!((*p).last_nav).write(NavState::default());
             addr_of_mut!((*p).last_cmd).write(Command::default());
             addr_of_mut!((*p).last_phi).write(ThrottleCommand::full(max_throttle).phi);
+            addr_of_mut!((*p).speed_rate_ft_s2).write(f64::NAN);
             addr_of_mut!((*p).cycle_budget).write(cfg.max_cycle_iterations);
             &mut *p
         };
@@ -746,6 +814,9 @@ impl Guidance {
         {
             return Err(NavFault::Jump);
         }
+        if dt >= SPEED_RATE_MIN_DT_S {
+            self.speed_rate_ft_s2 = (speed - v3::norm(&last.v_eci_ft_s)) / dt;
+        }
         self.last_nav = *nav;
         let s = self.scales();
         Ok([
@@ -779,8 +850,10 @@ impl Guidance {
     /// [`RETRY_NEWTON_ITERATIONS`]. Held phase: (1) fixed final time, local search, at most
     /// [`RETRY_NEWTON_ITERATIONS`]; (2) free final time, at most [`MAX_NEWTON_ITERATIONS`]
     /// (under dispersions the held final time stops being reachable; the new final time is then
-    /// held from the next cycle on). A solve that stalls in its line search with
-    /// `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor). When both fail, (3) a
+    /// held from the next cycle on). A solve that stalls in its line search or reaches its
+    /// iteration cap with `max |E| <= ACCEPT_RESIDUAL` counts as converged (the residual is what
+    /// makes a plan good; near a switch of the maximizing control Newton can circle below it
+    /// without meeting the tolerance). When both fail, (3) a
     /// continuation of the initial state from the plan's predicted state to the measured one
     /// (free final time, at most [`CONTINUATION_STEPS`] steps of at most
     /// [`RETRY_NEWTON_ITERATIONS`] iterations). All attempts together spend at most
@@ -991,7 +1064,10 @@ impl Guidance {
             };
             total += r.iterations;
             let ok = r.converged()
-                || (r.status == BvpStatus::LineSearchStalled && r.residual <= ACCEPT_RESIDUAL);
+                || (matches!(
+                    r.status,
+                    BvpStatus::LineSearchStalled | BvpStatus::MaxIterations
+                ) && r.residual <= ACCEPT_RESIDUAL);
             if !ok {
                 last = (CycleOutcome::Bvp(r.status), r.residual);
                 continue;
@@ -1105,25 +1181,41 @@ impl Guidance {
                         a = b;
                     }
                 }
+                // The measured speed rate tells the time to go where the models are off.
+                let s = self.scales();
+                let v_dot = Some(s.speed(self.speed_rate_ft_s2) / s.time(1.0))
+                    .filter(|a| a.is_finite() && *a > 0.0);
+                let s = &self.settings;
                 let dalpha = match (self.tail, commands.reference_at_speed(v)) {
-                    (TailMode::Track, Some(mut rf)) => {
-                        // The roll steers the plane; alpha then tracks altitude and flight
-                        // path under that roll.
-                        let droll = plane_correction(
+                    (TailMode::Track, Some(rf)) => {
+                        // Alpha tracks altitude and flight path; the roll then steers the
+                        // plane under that alpha (the lift sets the plane's rate).
+                        let dalpha = track_correction(
                             &models,
                             &self.env,
                             x,
-                            &a,
+                            &rf,
                             self.last_phi,
                             &self.target,
+                            v_dot,
                         )?;
-                        a.roll += droll;
-                        rf.attitude.roll = a.roll;
-                        track_correction(&models, &self.env, x, &rf, self.last_phi)?
+                        let lifted = Attitude {
+                            alpha: (a.alpha + dalpha).clamp(s.alpha_min, s.alpha_max),
+                            roll: a.roll,
+                        };
+                        a.roll += plane_correction(
+                            &models,
+                            &self.env,
+                            x,
+                            &lifted,
+                            self.last_phi,
+                            &self.target,
+                            v_dot,
+                        )?;
+                        dalpha
                     }
                     _ => 0.0,
                 };
-                let s = &self.settings;
                 a.alpha = (a.alpha + dalpha).clamp(s.alpha_min, s.alpha_max);
                 a
             }

@@ -242,6 +242,25 @@ fn guidance() -> (Box<Guidance>, NavState) {
     (g, truth.nav())
 }
 
+/// A closed-loop flight of the soak: the guidance (M = 30) and the truth it flies.
+struct Flight {
+    g: Box<Guidance>,
+    truth: TruthSim,
+}
+
+impl Flight {
+    fn new() -> Self {
+        let cfg = GuidanceConfig {
+            nodes: 30,
+            max_nodes: 60,
+            ..GuidanceConfig::default()
+        };
+        let g = Guidance::new_boxed(&cfg, ModelSet::default(), None).expect("nominal plan");
+        let truth = TruthSim::new(&cfg, &TruthConfig::default(), WindTable::default()).unwrap();
+        Self { g, truth }
+    }
+}
+
 /// A navigation state: the initial one moved a little (a re-plan runs), a lot (a jump), or
 /// any numbers at all.
 fn nav_state(base: NavState) -> impl Strategy<Value = NavState> {
@@ -318,9 +337,10 @@ fn soak_a_million_random_inputs() {
         GhameEngine::default(),
     );
     let wind = WindTable::truth().unwrap();
-    let (mut g, base) = guidance();
+    let mut fl = Flight::new();
     let (mut parsed, mut refused, mut model_ok, mut model_err) = (0u64, 0u64, 0u64, 0u64);
     let (mut nav_ok, mut nav_refused, mut replans) = (0u64, 0u64, 0u64);
+    let (mut converged, mut flights) = (0u64, 0u64);
     const N: u64 = 1_000_000;
     for i in 0..N {
         match i % 4 {
@@ -354,30 +374,50 @@ fn soak_a_million_random_inputs() {
                 }
             }
             _ => {
-                // Mostly wild states (refused at once); one in 2,000 near the plan (a re-plan).
-                let nav = if rng.next_u64() % 2_000 == 0 {
-                    NavState {
-                        t_s: base.t_s + rng.uniform(),
-                        ..base
-                    }
-                } else {
-                    NavState {
+                // A closed loop on the truth with corrupted navigation mixed in: 3 in 4 inputs
+                // the true state (a re-plan every cycle), 1 in 8 the true state with noise of
+                // a navigation filter (+-200 ft, +-2 ft/s: accepted), 1 in 8 wild numbers
+                // (refused). A flight that ends (or leaves the models) starts a new one.
+                let truth_nav = fl.truth.nav();
+                let nav = match rng.next_u64() % 8 {
+                    0 => NavState {
                         t_s: wild(&mut rng),
                         r_eci_ft: [wild(&mut rng), wild(&mut rng), wild(&mut rng)],
                         v_eci_ft_s: [wild(&mut rng), wild(&mut rng), wild(&mut rng)],
                         weight_lb: wild(&mut rng),
-                    }
+                    },
+                    1 => NavState {
+                        r_eci_ft: truth_nav
+                            .r_eci_ft
+                            .map(|x| x + 400.0 * (rng.uniform() - 0.5)),
+                        v_eci_ft_s: truth_nav
+                            .v_eci_ft_s
+                            .map(|v| v + 4.0 * (rng.uniform() - 0.5)),
+                        ..truth_nav
+                    },
+                    _ => truth_nav,
                 };
-                let info = g.replan(&nav);
+                let info = fl.g.replan(&nav);
                 if info.outcome.replanned() {
                     replans += 1;
+                    if info.outcome.converged() {
+                        converged += 1;
+                    }
                 }
-                let (cmd, fault) = g.command(&nav);
+                let (cmd, fault) = fl.g.command(&nav);
                 assert!(finite(&cmd), "non-finite command at input {i}: {nav:?}");
                 if fault.is_some() {
                     nav_refused += 1;
                 } else {
                     nav_ok += 1;
+                }
+                let limit = fl.g.plan_end_s() + 30.0;
+                let flying = !fl.truth.done()
+                    && fl.truth.time_s() < limit
+                    && matches!(fl.truth.step(&cmd, limit), Ok(false));
+                if !flying {
+                    flights += 1;
+                    fl = Flight::new();
                 }
             }
         }
@@ -385,7 +425,8 @@ fn soak_a_million_random_inputs() {
     eprintln!(
         "[soak] {N} inputs in {:.1} s: scenarios {parsed} parsed / {refused} refused; model calls \
          {model_ok} finite / {model_err} refused; guidance steps {nav_ok} accepted / {nav_refused} \
-         refused, {replans} re-plans; no panic, no NaN",
+         refused, {replans} re-plans ({converged} converged), {flights} flights ended; no panic, \
+         no NaN",
         start.elapsed().as_secs_f64()
     );
 }
