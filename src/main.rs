@@ -378,9 +378,32 @@ fn scenario_help(simulate: bool) -> String {
                 ),
             ],
         );
+        let f = ghv_guidance::scenario::FaultSpec::default();
+        section(
+            "[faults]",
+            &[
+                "nav_nan_at_s (NaN/Inf navigation for one cycle)".into(),
+                format!(
+                    "nav_jump_at_s, nav_jump_ft ({}: position off radially for one cycle)",
+                    f.nav_jump_ft
+                ),
+                "throttle_stuck_at_s (throttle held from then on)".into(),
+                format!(
+                    "budget_zero_at_s, budget_zero_cycles ({}: re-plan budget cut to zero)",
+                    f.budget_zero_cycles
+                ),
+                format!(
+                    "late_cycle_at_s, late_cycle_s ({}: that re-plan runs late)",
+                    f.late_cycle_s
+                ),
+                "the *_at_s keys: simulation times (s; < 0, the default, leaves the fault out)"
+                    .into(),
+                "what the guidance did: fault_events in --json".into(),
+            ],
+        );
     } else {
         s.push_str(
-            "  [guidance], [truth], [tolerance]: the simulation's (ghv help simulate); checked, not used\n",
+            "  [guidance], [truth], [tolerance], [faults]: the simulation's (ghv help simulate), checked, unused\n",
         );
     }
     s
@@ -834,8 +857,9 @@ fn campaign_help() -> String {
     );
     s.push_str(
         "  [dispersions]    each key a number or { normal = [mean, sigma] }, { uniform = [lo, hi] },\n\
-         \x20                  { choice = [a, b, ...] }, drawn per run and set as the [truth] key of the\n\
-         \x20                  same name (a density_sinusoid_* key also turns the sinusoid on):\n",
+         \x20                  { choice = [a, b, ...] }, drawn per run and set as the [truth] or\n\
+         \x20                  [faults] key of the same name (a density_sinusoid_* key also turns the\n\
+         \x20                  sinusoid on; budget_zero_cycles is rounded):\n",
     );
     let keys = ghv_guidance::campaign::DISPERSION_KEYS;
     let mut line = String::from("                  ");

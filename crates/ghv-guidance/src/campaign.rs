@@ -4,7 +4,8 @@
 //!
 //! - Spec: a `ghv simulate` scenario plus `[campaign]` (runs, seed, threads) and
 //!   `[dispersions]`, each key a [`Distribution`]. Every dispersion is a `[truth]` key of the
-//!   same name (see [`DISPERSION_KEYS`]), so one nominal plan serves every run.
+//!   same name, or a `[faults]` key (see [`DISPERSION_KEYS`]), so one nominal plan serves every
+//!   run.
 //! - Seeds: run `id` draws from a SplitMix64 stream started at `splitmix64(seed ^ id)`
 //!   ([`run_seed`]), in the fixed order of [`DISPERSION_KEYS`]: a run's draws depend on the
 //!   campaign seed and its id only, never on the thread count or the order runs finish in.
@@ -19,8 +20,10 @@ use std::collections::BTreeMap;
 use std::fmt;
 
 /// The dispersion keys a campaign accepts, in draw order; each sets the `[truth]` key of the
-/// same name (the three `density_sinusoid_*` keys also turn the sinusoid on).
-pub const DISPERSION_KEYS: [&str; 14] = [
+/// same name (the three `density_sinusoid_*` keys also turn the sinusoid on), the last eight
+/// the `[faults]` key of the same name (`budget_zero_cycles` rounded): a campaign can draw when
+/// a fault strikes. New keys go at the end: the draws of existing specs stay as they were.
+pub const DISPERSION_KEYS: [&str; 22] = [
     "density_factor",
     "density_sinusoid_amplitude",
     "density_sinusoid_wavelength_km",
@@ -35,6 +38,14 @@ pub const DISPERSION_KEYS: [&str; 14] = [
     "initial_heading_error_deg",
     "initial_weight_error_lb",
     "attitude_lag_s",
+    "nav_nan_at_s",
+    "nav_jump_at_s",
+    "nav_jump_ft",
+    "throttle_stuck_at_s",
+    "budget_zero_at_s",
+    "budget_zero_cycles",
+    "late_cycle_at_s",
+    "late_cycle_s",
 ];
 
 /// Most runs one campaign may ask for.
@@ -254,12 +265,24 @@ impl CampaignSpec {
             .collect()
     }
 
-    /// The scenario of one run: the spec's with the draws set in `[truth]`.
+    /// The scenario of one run: the spec's with the draws set in `[truth]` and `[faults]`.
     pub fn dispersed(&self, draws: &[(&'static str, f64)]) -> Scenario {
         let mut sc = self.scenario.clone();
-        let t = &mut sc.truth;
+        let (t, f) = (&mut sc.truth, &mut sc.faults);
         for &(k, v) in draws {
             let field = match k {
+                "nav_nan_at_s" => &mut f.nav_nan_at_s,
+                "nav_jump_at_s" => &mut f.nav_jump_at_s,
+                "nav_jump_ft" => &mut f.nav_jump_ft,
+                "throttle_stuck_at_s" => &mut f.throttle_stuck_at_s,
+                "budget_zero_at_s" => &mut f.budget_zero_at_s,
+                "late_cycle_at_s" => &mut f.late_cycle_at_s,
+                "late_cycle_s" => &mut f.late_cycle_s,
+                "budget_zero_cycles" => {
+                    // Rounded; out-of-range counts saturate and the scenario's validate() names them.
+                    f.budget_zero_cycles = v.round().clamp(0.0, f64::from(u32::MAX)) as u32;
+                    continue;
+                }
                 "density_factor" => &mut t.density_factor,
                 "density_sinusoid_amplitude" => &mut t.density_sinusoid_amplitude,
                 "density_sinusoid_wavelength_km" => &mut t.density_sinusoid_wavelength_km,
@@ -794,6 +817,31 @@ mod tests {
         // Draw order is DISPERSION_KEYS order, not file order.
         assert_eq!(s.dispersions[0].0, "density_factor");
         assert_eq!(s.dispersions[1].0, "thrust_factor");
+    }
+
+    #[test]
+    fn fault_keys_set_the_faults_of_each_run() {
+        let s = CampaignSpec::from_toml(
+            "[dispersions]\nthrust_factor = 1.1\nnav_nan_at_s = { uniform = [10, 150] }\nbudget_zero_at_s = 60\nbudget_zero_cycles = { choice = [2.6] }\n",
+        )
+        .unwrap();
+        let draws = s.draws(3, 4);
+        let sc = s.dispersed(&draws);
+        let nan = draws.iter().find(|d| d.0 == "nav_nan_at_s").unwrap().1;
+        assert!((10.0..150.0).contains(&nan));
+        assert_eq!(sc.faults.nav_nan_at_s, nan);
+        assert_eq!(sc.faults.budget_zero_at_s, 60.0);
+        assert_eq!(sc.faults.budget_zero_cycles, 3);
+        assert_eq!(sc.truth.thrust_factor, 1.1);
+        // Faults absent from the spec stay off.
+        assert!(sc.faults.nav_jump_at_s < 0.0 && sc.faults.late_cycle_at_s < 0.0);
+        // A drawn count out of range is named by the scenario's validate().
+        let bad = CampaignSpec::from_toml("[dispersions]\nbudget_zero_cycles = -5e9\n").unwrap();
+        let sc = bad.dispersed(&bad.draws(1, 0));
+        assert_eq!(sc.faults.budget_zero_cycles, 0);
+        let big = CampaignSpec::from_toml("[dispersions]\nbudget_zero_cycles = 1e7\n").unwrap();
+        let e = big.dispersed(&big.draws(1, 0)).validate().unwrap_err();
+        assert!(e.to_string().contains("faults.budget_zero_cycles"), "{e}");
     }
 
     #[test]

@@ -54,8 +54,7 @@ pub const CONTINUATION_STEPS: usize = 12;
 /// Newton iteration cap of the other attempts (see [`Guidance::replan`]).
 pub const RETRY_NEWTON_ITERATIONS: usize = 10;
 
-/// A line-search stall or an iteration cap at or below this `max |E|` (nondimensional) is
-/// accepted as converged.
+/// A line-search stall at or below this `max |E|` (nondimensional) is accepted as converged.
 pub const ACCEPT_RESIDUAL: f64 = 1e-7;
 
 /// Real-time iterations: the one Newton step's plan is flown when its `max |E|` is at most
@@ -95,6 +94,10 @@ pub const TRACK_PLANE_MIN_S: f64 = 2.0;
 
 /// Shortest time (s) between the two navigation states of the measured speed rate.
 pub const SPEED_RATE_MIN_DT_S: f64 = 1e-3;
+/// Time constant (s) of the low-pass on the measured-over-modelled speed rate.
+pub const RATE_RATIO_TAU_S: f64 = 1.0;
+/// Range a single measured-over-modelled speed rate is clipped to (a glitch cannot run away).
+pub const RATE_RATIO_RANGE: (f64, f64) = (0.5, 2.0);
 
 /// A position this far (ft) from the last good one moved along its velocity is a jump.
 pub const NAV_JUMP_FT: f64 = 3_000.0;
@@ -358,7 +361,7 @@ enum Mode {
 ///
 /// In the last seconds the plan's speed schedule stops telling the time left (a vehicle
 /// faster than planned, as under a thrust dispersion, reaches the final speed seconds early, before
-/// the plan's pull-up is done): with the time to go `t_go` ([`time_to_go`]) below
+/// the plan's pull-up is done): with the time to go `t_go` (the caller's, [`time_to_go`]) below
 /// [`TRACK_TERMINAL_BLEND_S`], the law blends into terminal targeting of the target's own
 /// altitude and climb rate, the minimum-effort double-integrator command
 /// `h_dd = 6 ZEM / t_go^2 - 2 ZEV / t_go` (ZEM = h* - h - h_dot t_go, ZEV = V* sin gamma* - h_dot,
@@ -371,7 +374,7 @@ pub fn track_correction(
     rf: &SpeedReference,
     phi: f64,
     target: &Target,
-    v_dot_measured: Option<f64>,
+    t_go: f64,
 ) -> Result<f64, Error> {
     let r = [x[0], x[1], x[2]];
     let v = [x[3], x[4], x[5]];
@@ -390,11 +393,10 @@ pub fn track_correction(
     };
     let (fp, fm, f0) = (acc(a0 + d)?, acc(a0 - d)?, acc(rf.attitude.alpha)?);
     let mut a_alpha = 0.0;
-    let (mut a_up, mut v_dot) = (0.0, 0.0);
+    let mut a_up = 0.0;
     for i in 0..3 {
         a_alpha += r[i] / rn * (fp[3 + i] - fm[3 + i]) / (2.0 * d);
         a_up += r[i] / rn * f0[3 + i];
-        v_dot += v[i] / vn * f0[3 + i];
     }
     if a_alpha.is_nan() || a_alpha <= 1e-9 {
         return Ok(0.0);
@@ -403,9 +405,7 @@ pub fn track_correction(
     let w = TRACK_OMEGA_RAD_S / env.scales.time(1.0);
     let track = w * w * (rf.height - (rn - 1.0))
         + 2.0 * TRACK_ZETA * w * vn * (libm::sin(rf.gamma) - libm::sin(gamma));
-    let s = &env.scales;
-    let v_dot = v_dot_measured.unwrap_or(v_dot);
-    let t_go = time_to_go(target.speed, vn, v_dot, s.time(TRACK_TERMINAL_MIN_S));
+    let t_go = t_go.max(env.scales.time(TRACK_TERMINAL_MIN_S));
     let blend = terminal_blend(&env.scales, t_go);
     let hdd = if blend > 0.0 {
         let h_dot = vn * libm::sin(gamma);
@@ -432,21 +432,21 @@ fn terminal_blend(s: &Scales, t_go: f64) -> f64 {
     ((t_blend - t_go) / (t_blend - t_full)).clamp(0.0, 1.0)
 }
 
-/// Time to go to the target speed at the current speed rate, `(V* - V) / (dV/dt)`, floored at
-/// `t_min` (and `t_min` when the vehicle is not accelerating): nondimensional.
-pub fn time_to_go(target_speed: f64, v: f64, v_dot: f64, t_min: f64) -> f64 {
+/// Time to go to the target speed at speed rate `v_dot`, `(V* - V) / v_dot` (nondimensional;
+/// 0 when the vehicle is not accelerating: the laws then use their floors).
+pub fn time_to_go(target_speed: f64, v: f64, v_dot: f64) -> f64 {
     if v_dot > 0.0 {
-        ((target_speed - v) / v_dot).max(t_min)
+        ((target_speed - v) / v_dot).max(0.0)
     } else {
-        t_min
+        0.0
     }
 }
 
 /// The tail's plane steering: the roll correction that takes the inclination error out over the
-/// time left, solving `di/dt(roll_ref + d(roll)) = -(i - i*) / T` with
-/// `T = max(t_go, TRACK_PLANE_MIN_S)`, the time to go `t_go = (V* - V) / (dV/dt)` from the
-/// current speed rate (so it adapts when the flight is shorter or longer than the plan), and
-/// the inclination rate `di/dt = -d(cos i)/dt / sin i`, `cos i = h_z / |h|`, `dh/dt = r x a`
+/// time left, solving `di/dt(roll_ref + d(roll)) = -k (i - i*) / T` with
+/// `T = max(t_go, TRACK_PLANE_MIN_S)`, the caller's time to go `t_go` ([`time_to_go`]: it
+/// adapts when the flight is shorter or longer than the plan), the gain `k` 1, rising to
+/// [`PLANE_TERMINAL_GAIN`] over the terminal blend, and the inclination rate `di/dt = -d(cos i)/dt / sin i`, `cos i = h_z / |h|`, `dh/dt = r x a`
 /// from the guidance's (planning) models at the current state (roll central difference,
 /// +-0.5 deg; [`PLANE_NEWTON_STEPS`] Newton steps on the roll); capped at
 /// [`TRACK_MAX_DROLL_DEG`]. Zero near an equatorial or polar-retrograde
@@ -458,7 +458,7 @@ pub fn plane_correction(
     attitude: &Attitude,
     phi: f64,
     target: &Target,
-    v_dot_measured: Option<f64>,
+    t_go: f64,
 ) -> Result<f64, Error> {
     let r = [x[0], x[1], x[2]];
     let v = [x[3], x[4], x[5]];
@@ -474,8 +474,8 @@ pub fn plane_correction(
         return Ok(0.0);
     }
     let inc = libm::acos(cos_i);
-    // (di/dt, dV/dt) at roll `roll`.
-    let rates = |roll: f64| -> Result<(f64, f64), Error> {
+    // di/dt at roll `roll`.
+    let rates = |roll: f64| -> Result<f64, Error> {
         let u = Control {
             alpha: attitude.alpha,
             roll,
@@ -484,13 +484,13 @@ pub fn plane_correction(
         let a = [dx[3], dx[4], dx[5]];
         let dh = v3::cross(&r, &a);
         let dcos = dh[2] / hn - h[2] * v3::dot(&h, &dh) / (hn * hn * hn);
-        Ok((-dcos / sin_i, v3::dot(&v, &a) / vn))
+        Ok(-dcos / sin_i)
     };
     let d = 0.5 / DEG;
     let cap = TRACK_MAX_DROLL_DEG / DEG;
     let t_min = env.scales.time(TRACK_PLANE_MIN_S);
-    let (i0, vdot) = rates(attitude.roll)?;
-    let to_go = time_to_go(target.speed, vn, v_dot_measured.unwrap_or(vdot), t_min);
+    let i0 = rates(attitude.roll)?;
+    let to_go = t_go.max(t_min);
     // The target itself, not the plan's inclination at this speed: off the plan's timing its
     // last seconds' roll (often large, where the cost no longer cares) would turn the plane on.
     let gain = 1.0 + (PLANE_TERMINAL_GAIN - 1.0) * terminal_blend(&env.scales, to_go);
@@ -501,10 +501,9 @@ pub fn plane_correction(
     for k in 0..PLANE_NEWTON_STEPS {
         let roll = attitude.roll + droll;
         if k > 0 {
-            rate = rates(roll)?.0;
+            rate = rates(roll)?;
         }
-        let (ip, _) = rates(roll + d)?;
-        let (im, _) = rates(roll - d)?;
+        let (ip, im) = (rates(roll + d)?, rates(roll - d)?);
         let i_roll = (ip - im) / (2.0 * d);
         if !(i_roll.is_finite() && i_roll.abs() > 1e-12) {
             break;
@@ -540,9 +539,12 @@ pub struct Guidance {
     last_nav: NavState,
     last_cmd: Command,
     last_phi: f64,
-    /// Inertial speed rate (ft/s^2) between the last two accepted navigation states (NaN
-    /// until two are [`SPEED_RATE_MIN_DT_S`] apart): the tail's time to go.
-    speed_rate_ft_s2: f64,
+    /// Inertial speed rate (ft/s^2) between the last two accepted navigation states and their
+    /// time step, not yet taken into `rate_ratio` (NaN: none).
+    measured_rate: (f64, f64),
+    /// Measured over modelled speed rate, low-passed ([`RATE_RATIO_TAU_S`]): how much faster
+    /// the vehicle gains speed than the guidance's models say (thrust and drag off). 1 at first.
+    rate_ratio: f64,
     /// Newton budget of a cycle: `cfg.max_cycle_iterations` unless cut ([`Guidance::set_cycle_budget`]).
     cycle_budget: usize,
 }
@@ -605,7 +607,8 @@ impl Guidance {
             addr_of_mut!((*p).last_nav).write(NavState::default());
             addr_of_mut!((*p).last_cmd).write(Command::default());
             addr_of_mut!((*p).last_phi).write(ThrottleCommand::full(max_throttle).phi);
-            addr_of_mut!((*p).speed_rate_ft_s2).write(f64::NAN);
+            addr_of_mut!((*p).measured_rate).write((f64::NAN, 0.0));
+            addr_of_mut!((*p).rate_ratio).write(1.0);
             addr_of_mut!((*p).cycle_budget).write(cfg.max_cycle_iterations);
             &mut *p
         };
@@ -815,7 +818,7 @@ impl Guidance {
             return Err(NavFault::Jump);
         }
         if dt >= SPEED_RATE_MIN_DT_S {
-            self.speed_rate_ft_s2 = (speed - v3::norm(&last.v_eci_ft_s)) / dt;
+            self.measured_rate = ((speed - v3::norm(&last.v_eci_ft_s)) / dt, dt);
         }
         self.last_nav = *nav;
         let s = self.scales();
@@ -850,10 +853,8 @@ impl Guidance {
     /// [`RETRY_NEWTON_ITERATIONS`]. Held phase: (1) fixed final time, local search, at most
     /// [`RETRY_NEWTON_ITERATIONS`]; (2) free final time, at most [`MAX_NEWTON_ITERATIONS`]
     /// (under dispersions the held final time stops being reachable; the new final time is then
-    /// held from the next cycle on). A solve that stalls in its line search or reaches its
-    /// iteration cap with `max |E| <= ACCEPT_RESIDUAL` counts as converged (the residual is what
-    /// makes a plan good; near a switch of the maximizing control Newton can circle below it
-    /// without meeting the tolerance). When both fail, (3) a
+    /// held from the next cycle on). A solve that stalls in its line search with
+    /// `max |E| <= ACCEPT_RESIDUAL` counts as converged (rounding floor). When both fail, (3) a
     /// continuation of the initial state from the plan's predicted state to the measured one
     /// (free final time, at most [`CONTINUATION_STEPS`] steps of at most
     /// [`RETRY_NEWTON_ITERATIONS`] iterations). All attempts together spend at most
@@ -1064,10 +1065,7 @@ impl Guidance {
             };
             total += r.iterations;
             let ok = r.converged()
-                || (matches!(
-                    r.status,
-                    BvpStatus::LineSearchStalled | BvpStatus::MaxIterations
-                ) && r.residual <= ACCEPT_RESIDUAL);
+                || (r.status == BvpStatus::LineSearchStalled && r.residual <= ACCEPT_RESIDUAL);
             if !ok {
                 last = (CycleOutcome::Bvp(r.status), r.residual);
                 continue;
@@ -1158,6 +1156,7 @@ impl Guidance {
             Ok(x) => x,
             Err(f) => return (self.fallback(nav.t_s), Some(f)),
         };
+        self.update_rate_ratio(&x);
         match self.command_at(nav.t_s, &x) {
             Ok(c) => {
                 self.last_cmd = c;
@@ -1166,6 +1165,40 @@ impl Guidance {
             }
             Err(e) => (self.fallback(nav.t_s), Some(NavFault::Model(e))),
         }
+    }
+
+    /// Takes a new measured speed rate into `rate_ratio`: over the modelled rate at state `x`
+    /// under the last command (what was flown since the last state), within
+    /// [`RATE_RATIO_RANGE`], first-order low-passed. A model error leaves the ratio as it is.
+    fn update_rate_ratio(&mut self, x: &[f64; 7]) {
+        let (measured, dt) = self.measured_rate;
+        self.measured_rate = (f64::NAN, 0.0);
+        if !measured.is_finite() {
+            return;
+        }
+        let u = Control {
+            alpha: self.last_cmd.alpha_deg / DEG,
+            roll: self.last_cmd.bank_deg / DEG,
+        };
+        let Ok(modelled) = self.speed_rate(x, &u) else {
+            return;
+        };
+        let s = self.scales();
+        let modelled = s.speed_ft_s(modelled) / s.time_s(1.0);
+        if !(modelled > 0.0) {
+            return;
+        }
+        let (lo, hi) = RATE_RATIO_RANGE;
+        let raw = (measured / modelled).clamp(lo, hi);
+        let k = (dt / RATE_RATIO_TAU_S).min(1.0);
+        self.rate_ratio += k * (raw - self.rate_ratio);
+    }
+
+    /// The modelled inertial speed rate (nondimensional) at state `x` under attitude `u`.
+    fn speed_rate(&self, x: &[f64; 7], u: &Control<f64>) -> Result<f64, Error> {
+        let dx = state_derivative(&self.models.models(), &self.env, x, u, self.last_phi)?.0;
+        let v = [x[3], x[4], x[5]];
+        Ok(v3::dot(&v, &[dx[3], dx[4], dx[5]]) / v3::norm(&v))
     }
 
     fn command_at(&self, t_s: f64, x: &[f64; 7]) -> Result<Command, Error> {
@@ -1181,10 +1214,15 @@ impl Guidance {
                         a = b;
                     }
                 }
-                // The measured speed rate tells the time to go where the models are off.
-                let s = self.scales();
-                let v_dot = Some(s.speed(self.speed_rate_ft_s2) / s.time(1.0))
-                    .filter(|a| a.is_finite() && *a > 0.0);
+                // Time to go: the models' speed rate under the plan's attitude (not the
+                // corrected one: the corrections must not move their own time to go), scaled
+                // by the measured ratio.
+                let plan_u = Control {
+                    alpha: a.alpha,
+                    roll: a.roll,
+                };
+                let v_dot = self.rate_ratio * self.speed_rate(x, &plan_u)?;
+                let t_go = time_to_go(self.target.speed, v, v_dot);
                 let s = &self.settings;
                 let dalpha = match (self.tail, commands.reference_at_speed(v)) {
                     (TailMode::Track, Some(rf)) => {
@@ -1197,7 +1235,7 @@ impl Guidance {
                             &rf,
                             self.last_phi,
                             &self.target,
-                            v_dot,
+                            t_go,
                         )?;
                         let lifted = Attitude {
                             alpha: (a.alpha + dalpha).clamp(s.alpha_min, s.alpha_max),
@@ -1210,7 +1248,7 @@ impl Guidance {
                             &lifted,
                             self.last_phi,
                             &self.target,
-                            v_dot,
+                            t_go,
                         )?;
                         dalpha
                     }
