@@ -1225,7 +1225,14 @@ impl Guidance {
                 let t_go = time_to_go(self.target.speed, v, v_dot);
                 let s = &self.settings;
                 let dalpha = match (self.tail, commands.reference_at_speed(v)) {
-                    (TailMode::Track, Some(rf)) => {
+                    (TailMode::Track, Some(mut rf)) => {
+                        // The plan's roll fades out over the terminal blend: in its last seconds
+                        // (where its cost no longer cares) it can roll to inverted, pointing
+                        // down the lift the terminal law steers with; the plane steering below
+                        // sets the roll there.
+                        let fade = 1.0 - terminal_blend(&self.env.scales, t_go);
+                        a.roll = fade * libm::remainder(a.roll, 2.0 * core::f64::consts::PI);
+                        rf.attitude.roll = a.roll;
                         // Alpha tracks altitude and flight path; the roll then steers the
                         // plane under that alpha (the lift sets the plane's rate).
                         let dalpha = track_correction(
