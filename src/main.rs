@@ -271,7 +271,10 @@ fn scenario_help(simulate: bool) -> String {
     section("[earth]", &[format!("rotating ({})", d.earth.rotating)]);
     section(
         "[constraints]",
-        &["alpha_min_deg, alpha_max_deg (the model's range)".into()],
+        &[
+            "alpha_min_deg, alpha_max_deg (the model's range)".into(),
+            "max_bank_deg (none: |bank| about the air-relative velocity; 90: upright)".into(),
+        ],
     );
     let md = &d.model;
     section(

@@ -296,18 +296,145 @@ fn bank_limit_holds_on_the_nominal_case() {
     );
 }
 
-/// Known gap: the 55,000 ft case of Table 7.1 upright (`max_bank_deg = 90`; the rolled optimum
-/// banks to 173 deg, 233,207.4 lb). The continuation in the limit from the rolled solution
-/// reaches 155 deg and stalls where midpoint controls switch between the clamped roll branches
-/// (+limit, -limit, and the opposite branch); the cold path with the limit on all along folds
-/// near 75,000 ft. Skipped by `.ci/run` (`--skip gap_`).
+/// The 55,000 ft case of Table 7.1 upright (`max_bank_deg = 90`; the rolled optimum banks to
+/// 173 deg). The limit's continuation from the rolled solution stalls at 155 deg (the clamped
+/// roll jumps between the ends of the limit where the part of Pv normal to Vr points nearly
+/// straight down), so the planner solves cold with the limit on all along and those switches
+/// relaxed (`OcpSettings::mix_eps`), then drops the relaxation where Newton converges without
+/// it (M = 200 here; on M = 100 five midpoints stay relaxed). Checked on M = 100 and 200:
+/// targets met, |bank| <= 90 deg at every node, alpha optimal where interior, lighter than the
+/// unconstrained (rolled) optimum solved here independently by 0.3 % (the method notes' figure
+/// for the best solution with |roll| <= 90 deg), the two grids' weights within 5 lb, and the
+/// RK4 re-flight of the solution's own interval controls converging with the grid (its miss at
+/// least halved from M = 100 to 200, and on M = 200 no larger than the accepted rolled
+/// optimum's in altitude). Node controls interpolated linearly are no test here: they blur the
+/// bang-bang roll's jumps and the alpha-bound arcs over whole intervals (the rolled optimum's
+/// linear re-flight misses by 4,600 ft on M = 200).
 #[test]
-#[ignore = "known gap: the upright 55,000 ft extremal is not reached"]
-fn gap_upright_55kft_table_7_1() {
-    let mut sc = scenario(55_000.0, 130_000.0, 14_000.0, None);
-    sc.constraints.max_bank_deg = Some(90.0);
-    let s = solve_logged(&sc, None).expect("upright 55,000 ft");
-    crate::common::assert_targets_met(&sc, &s);
-    assert!(s.max_bank_deg <= 90.0 + 1e-9);
-    assert!(s.final_weight_lb <= 233_207.5);
+#[ignore = "a rolled and two upright cold solves (~60 s in release)"]
+fn upright_55kft_table_7_1() {
+    let mut free_sc = scenario(55_000.0, 130_000.0, 14_000.0, None);
+    free_sc.solver.nodes = Some(200);
+    let free = solve_logged(&free_sc, None).expect("rolled 55,000 ft");
+    assert!(free.max_bank_deg > 170.0, "{}", free.max_bank_deg);
+    let (free_miss, _) = midpoint_reflight(&free_sc, &free, 180.0);
+    let tol = [100.0, 5.0, 0.05, 0.01];
+    // The re-flight miss as one number: the largest component over the envelope test's
+    // tolerances.
+    let size = |e: &[f64; 4]| (0..4).fold(0.0f64, |a, i| a.max(e[i].abs() / tol[i]));
+    let mut out = Vec::new();
+    for m in [100, 200] {
+        let mut sc = free_sc.clone();
+        sc.solver.nodes = Some(m);
+        sc.constraints.max_bank_deg = Some(90.0);
+        let s = solve_logged(&sc, None).expect("upright 55,000 ft");
+        crate::common::assert_targets_met(&sc, &s);
+        assert!(
+            s.max_bank_deg <= 90.0 + 1e-9,
+            "max |bank| {}",
+            s.max_bank_deg
+        );
+        assert!(s.max_abs_dh_dalpha < 1e-6, "{}", s.max_abs_dh_dalpha);
+        let loss = 1.0 - s.final_weight_lb / free.final_weight_lb;
+        assert!(
+            (0.002..0.004).contains(&loss),
+            "M = {m}: upright {} lb vs rolled {} lb: {:.3} %",
+            s.final_weight_lb,
+            free.final_weight_lb,
+            100.0 * loss
+        );
+        let (e, w_re) = midpoint_reflight(&sc, &s, 90.0);
+        eprintln!(
+            "[bank] 55,000 ft upright, M = {m}: W_f {:.1} lb, tf {:.2} s, {:.3} % lighter than \
+             the rolled {:.1} lb ({:.2} s, max bank {:.1} deg, M = 200); re-flight miss {e:?} \
+             (rolled {free_miss:?}), weight {w_re:.1} lb; {} Newton iterations; {}",
+            s.final_weight_lb,
+            s.final_time_s,
+            100.0 * loss,
+            free.final_weight_lb,
+            free.final_time_s,
+            free.max_bank_deg,
+            s.newton_iterations,
+            s.start
+        );
+        out.push((s.final_weight_lb, e));
+    }
+    let ((w1, e1), (w2, e2)) = (out[0], out[1]);
+    assert!((w1 - w2).abs() < 5.0, "M = 100: {w1} lb, M = 200: {w2} lb");
+    assert!(
+        size(&e2) <= 0.5 * size(&e1),
+        "re-flight miss M = 100: {e1:?}, M = 200: {e2:?}"
+    );
+    assert!(
+        e2[0].abs() <= free_miss[0].abs(),
+        "upright altitude miss {e2:?} vs the rolled optimum's {free_miss:?}"
+    );
+}
+
+/// RK4 re-flight (100 steps per interval) of a solution's midpoint controls, each constant on
+/// its interval and recomputed from the solution's nodes as the solve did (the bank limit
+/// `max_bank_deg`, the relaxed switches of `BANK_LIMIT_MIX_EPS`: a relaxed interval is flown as
+/// its two controls in turn, for (1 - w) and w of the interval). Terminal errors (ft, ft/s,
+/// deg, deg) and the final weight (lb).
+fn midpoint_reflight(sc: &Scenario, s: &Solution, max_bank_deg: f64) -> ([f64; 4], f64) {
+    use ghv_core::dynamics::rk4_step;
+    use ghv_core::ocp::{goal_eps_roll, optimal_control, split, OcpSettings, BANK_LIMIT_MIX_EPS};
+    let p = s.params.expect("parameters");
+    let env = Environment {
+        scales: Scales::new(s.histories["weight_lb"][0]),
+        omega: p.omega,
+    };
+    let set = ModelSet::default();
+    let models = set.models();
+    let settings = OcpSettings {
+        alpha_min: p.alpha_min,
+        alpha_max: p.alpha_max,
+        eps_roll: goal_eps_roll(&p),
+        max_roll: max_bank_deg / ghv_core::units::DEG,
+        mix_eps: BANK_LIMIT_MIX_EPS,
+        ..OcpSettings::for_models(&models)
+    };
+    let m = s.nodes.len() - 1;
+    let tf = s.nodes[m][ghv_core::ocp::I_TF];
+    let h = tf / m as f64;
+    let mut x = p.initial_state().expect("initial state");
+    let mut hint = 0.0;
+    let mut t = 0.0;
+    for k in 0..m {
+        let mid: Vec<f64> = (0..19)
+            .map(|i| 0.5 * (s.nodes[k][i] + s.nodes[k + 1][i]))
+            .collect();
+        let (xm, pm) = split(&mid);
+        let c = optimal_control(&models, &env, &settings, &xm, &pm, hint).expect("control");
+        hint = c.roll;
+        for (u, frac) in [(c.pure(), 1.0 - c.mix), (c.alt(), c.mix)] {
+            if frac <= 0.0 {
+                continue;
+            }
+            let ctl = Control {
+                alpha: u.alpha,
+                roll: u.roll,
+            };
+            let mut f = |_t: f64, y: &[f64; 7]| {
+                state_derivative(&models, &env, y, &ctl, 2.0).map(|(d, _)| d)
+            };
+            let n = 100;
+            let dt = frac * h / n as f64;
+            for _ in 0..n {
+                x = rk4_step(&mut f, t, &x, dt).expect("RK4");
+                t += dt;
+            }
+        }
+    }
+    let r = [x[0], x[1], x[2]];
+    let v = [x[3], x[4], x[5]];
+    let n = |a: &[f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    let e = [
+        (n(&r) - 1.0) * ghv_core::units::R0_FT - sc.target.altitude_ft,
+        env.scales.speed_ft_s(n(&v)) - sc.target.speed_ft_s,
+        ghv_core::frames::flight_path_angle(&r, &v) * ghv_core::units::DEG
+            - sc.target.flight_path_deg,
+        ghv_core::frames::inclination(&r, &v) * ghv_core::units::DEG - sc.target.inclination_deg,
+    ];
+    (e, env.scales.weight_lb(x[6]))
 }

@@ -11,7 +11,8 @@ use ghv_core::frames;
 use ghv_core::ocp::{
     check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
     AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
-    ContinuationSettings, FeasibilitySettings, Grid, Infeasibility, OcpSettings, Params, I_TF,
+    ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
+    Params, BANK_LIMIT_MIX_EPS, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -542,7 +543,16 @@ impl Planner {
         // expected to have it); a cold solve finds the unconstrained optimum first and then
         // continues the limit onto it (below).
         let max_roll = sc.constraints.max_roll()?;
-        let warm_base = OcpSettings { max_roll, ..base };
+        let limited = max_roll < core::f64::consts::PI;
+        // A bank-limited solve may end relaxed (`relaxed_bank_limit`); a warm start from it
+        // keeps the same smoothing.
+        let warm_mix = if limited { BANK_LIMIT_MIX_EPS } else { 0.0 };
+        let warm_base = OcpSettings {
+            max_roll,
+            mix_eps: warm_mix,
+            ..base
+        };
+        let mut mix_eps = warm_mix;
         // Necessary conditions first (milliseconds): a target no solution can reach is refused
         // with the condition and its margin instead of a failed continuation.
         let reach = check_reachable(
@@ -606,7 +616,8 @@ impl Planner {
                 let (r, start) = self.cold(&set, scales, &base, &goal, sc)?;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
                 let mut start = start;
-                if max_roll < core::f64::consts::PI {
+                mix_eps = 0.0;
+                if limited {
                     match self.bank_limit(&set, &goal, scales, &base, max_roll) {
                         Ok(c) => {
                             its += c.newton_iterations;
@@ -614,14 +625,13 @@ impl Planner {
                             last = c.last;
                         }
                         Err(PlanError::NotConverged { .. }) => {
-                            // The continuation in the limit crossed a control switch it could
-                            // not follow: solve cold with the limit on all along (the stored
-                            // solution's path keeps it from where it first binds).
-                            let (r2, s2) = self.cold(&set, scales, &warm_base, &goal, sc)?;
+                            let (r2, s2, mix) =
+                                self.relaxed_bank_limit(&set, scales, &base, max_roll, &goal, sc)?;
                             its += r2.newton_iterations;
                             steps += r2.steps;
                             last = r2.last;
-                            start = format!("{s2}, bank limit on all along");
+                            start = s2;
+                            mix_eps = mix;
                         }
                         Err(e) => return Err(e),
                     }
@@ -641,6 +651,7 @@ impl Planner {
             alpha_max: goal.alpha_max,
             eps_roll: goal_eps_roll(&goal),
             max_roll,
+            mix_eps,
             ..OcpSettings::for_models(&set.models())
         };
         sol.sensitivities =
@@ -708,6 +719,60 @@ impl Planner {
             ),
         };
         Ok((r, start))
+    }
+
+    /// The bank-limited optimum where the limit's continuation from the unconstrained one
+    /// stalls (a switch of the clamped control it cannot follow, e.g. the 55,000 ft start of
+    /// Table 7.1 upright): a cold solve with the limit on all along and the switches relaxed
+    /// (`OcpSettings::mix_eps` = [`BANK_LIMIT_MIX_EPS`]: at a midpoint where the two best
+    /// maxima of H nearly tie, their convex combination, so the clamped roll's jumps between
+    /// the ends of the limit and between the roll branches are continuous in the unknowns).
+    /// Then one Newton solve without the smoothing from there: kept if it converges, else the
+    /// relaxed solution stays. The report, the start string and the smoothing kept.
+    fn relaxed_bank_limit(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        base: &OcpSettings,
+        max_roll: f64,
+        goal: &Params,
+        sc: &Scenario,
+    ) -> Result<(ColdStartReport, String, f64), PlanError> {
+        let relaxed = OcpSettings {
+            max_roll,
+            mix_eps: BANK_LIMIT_MIX_EPS,
+            ..*base
+        };
+        let (mut r, s) = self.cold(set, scales, &relaxed, goal, sc)?;
+        let m = self.ws.m;
+        let nodes: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
+        let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();
+        let reference: Vec<ControlSolution> = self.ws.reference[..=m].to_vec();
+        let pure = OcpSettings {
+            mix_eps: 0.0,
+            eps_roll: goal_eps_roll(goal),
+            ..relaxed
+        };
+        let p = self.ws.solve(
+            &goal.ascent(set.models(), scales, &pure)?,
+            &self.continuation.newton,
+        )?;
+        r.newton_iterations += p.iterations;
+        if p.converged() {
+            r.last = p;
+            return Ok((r, format!("{s}, bank limit on all along"), 0.0));
+        }
+        self.ws.nodes[..=m].copy_from_slice(&nodes);
+        self.ws.controls[..=m].copy_from_slice(&controls);
+        self.ws.reference[..=m].copy_from_slice(&reference);
+        let mixed = controls[..m].iter().filter(|c| c.mix > 1e-6).count();
+        Ok((
+            r,
+            format!(
+                "{s}, bank limit on all along, switches relaxed at {mixed} midpoints (mix_eps {BANK_LIMIT_MIX_EPS:e})"
+            ),
+            BANK_LIMIT_MIX_EPS,
+        ))
     }
 
     /// Continues the bank limit |roll| <= pi + s (max_roll - pi), s from 0 to 1, from the

@@ -34,6 +34,39 @@ pub struct ControlSolution {
     pub h_aa: f64,
     /// -1: roll on -max_roll, +1: on +max_roll, 0: interior (or no bank limit).
     pub roll_bound: i8,
+    /// Weight of the second-best local maximizer (`alt_*`) in the relaxed right-hand side
+    /// (0: this control alone; see [`OcpSettings::mix_eps`]).
+    pub mix: f64,
+    /// The second-best local maximizer's angle of attack (rad), when `mix` > 0.
+    pub alt_alpha: f64,
+    /// Its roll (rad).
+    pub alt_roll: f64,
+    /// Its H.
+    pub alt_h: f64,
+    /// Its alpha bound flag (as `bound`).
+    pub alt_bound: i8,
+    /// Its roll bound flag (as `roll_bound`).
+    pub alt_roll_bound: i8,
+}
+
+impl ControlSolution {
+    /// This control alone (the relaxed mixture dropped).
+    pub fn pure(&self) -> ControlSolution {
+        ControlSolution { mix: 0.0, ..*self }
+    }
+
+    /// The second-best local maximizer alone.
+    pub fn alt(&self) -> ControlSolution {
+        ControlSolution {
+            alpha: self.alt_alpha,
+            roll: self.alt_roll,
+            h: self.alt_h,
+            bound: self.alt_bound,
+            roll_bound: self.alt_roll_bound,
+            h_aa: 0.0,
+            ..ControlSolution::default()
+        }
+    }
 }
 
 /// Pv counts as along Vr (the roll immaterial, the hint kept) when its part normal to Vr is
@@ -182,6 +215,7 @@ fn best_on_branch(
             bound: if best_k == 0 { -1 } else { 1 },
             h_aa: j.h[0][0],
             roll_bound: 0,
+            ..ControlSolution::default()
         });
     }
     let tol = c.alpha_tol;
@@ -213,6 +247,7 @@ fn best_on_branch(
             bound: 0,
             h_aa: jb.h[0][0],
             roll_bound: 0,
+            ..ControlSolution::default()
         });
     }
     Ok(ControlSolution {
@@ -222,6 +257,7 @@ fn best_on_branch(
         bound: 0,
         h_aa: j.h[0][0],
         roll_bound: 0,
+        ..ControlSolution::default()
     })
 }
 
@@ -345,6 +381,7 @@ fn finish<const K: usize>(
         bound,
         h_aa: j.h[0][0],
         roll_bound: 0,
+        ..ControlSolution::default()
     }
 }
 
@@ -399,12 +436,63 @@ pub fn optimal_control(
     }
     // Prefer the branch nearer the hint when the two are equal to rounding (planar symmetry).
     let tie = (a.h - b.h).abs() <= s.search.tie_tol * (1.0 + a.h.abs());
-    if tie {
+    let best = if tie {
         let da = wrap(a.roll - roll_hint).abs();
         let db = wrap(b.roll - roll_hint).abs();
-        return Ok(if da <= db { a } else { b });
+        if da <= db {
+            a
+        } else {
+            b
+        }
+    } else if a.h >= b.h {
+        a
+    } else {
+        b
+    };
+    if !(s.mix_eps > 0.0) {
+        return Ok(best);
     }
-    Ok(if a.h >= b.h { a } else { b })
+    // The relaxed switch (`OcpSettings::mix_eps`): the second-best local maximizer among the
+    // two branches and, on the bank limit, the other end of each clamped branch.
+    let mut cands = [a, b, a, b];
+    let mut n = 2;
+    if s.eps_roll == 0.0 {
+        for c in [a, b] {
+            if c.roll_bound != 0 {
+                let side = -c.roll_bound;
+                let mut o = best_on_branch(models, env, s, x, p, f64::from(side) * s.max_roll)?;
+                o.roll_bound = side;
+                cands[n] = o;
+                n += 1;
+            }
+        }
+    }
+    let same = |u: &ControlSolution| {
+        (u.alpha - best.alpha).abs() < 1e-12 && wrap(u.roll - best.roll).abs() < 1e-12
+    };
+    let mut second: Option<ControlSolution> = None;
+    for c in cands[..n].iter().filter(|c| !same(c)) {
+        if second.is_none_or(|s2| c.h > s2.h) {
+            second = Some(*c);
+        }
+    }
+    let Some(sec) = second else {
+        return Ok(best);
+    };
+    let gap = (best.h - sec.h) / s.mix_eps;
+    // Beyond 36 eps the weight is below 2.3e-16: the maximizer alone.
+    if !(gap < 36.0) {
+        return Ok(best);
+    }
+    Ok(ControlSolution {
+        mix: 1.0 / (1.0 + libm::exp(gap)),
+        alt_alpha: sec.alpha,
+        alt_roll: sec.roll,
+        alt_h: sec.h,
+        alt_bound: sec.bound,
+        alt_roll_bound: sec.roll_bound,
+        ..best
+    })
 }
 
 /// The local maximum of H reached by monotone ascent in (alpha, roll) from `start` (the roll

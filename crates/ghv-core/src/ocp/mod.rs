@@ -75,7 +75,9 @@ pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
 pub use sensitivity::{adjoint_integral, target_gradient};
-pub use settings::{ControlSearch, ControlSearchSettings, Envelope, OcpSettings};
+pub use settings::{
+    ControlSearch, ControlSearchSettings, Envelope, OcpSettings, BANK_LIMIT_MIX_EPS,
+};
 pub use stored_seed::{
     cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,
     MAX_ATLAS_TRIES, SEED_CHAIN_INTERVALS,
@@ -333,6 +335,9 @@ pub fn rhs_at(
     out: &mut [f64; NY],
     jac: Option<&mut [[f64; NY]; NY]>,
 ) -> Result<(), Error> {
+    if sol.mix > 0.0 {
+        return rhs_relaxed(a, y, sol, out, jac);
+    }
     let (x, p) = split(y);
     let tf = y[I_TF];
     let u = Control {
@@ -385,6 +390,58 @@ pub fn rhs_at(
             return Err(Error::NonFinite {
                 what: "BVP right-hand side",
             });
+        }
+    }
+    Ok(())
+}
+
+/// [`rhs_at`] with a relaxed control (`sol.mix` > 0, [`OcpSettings::mix_eps`]): the convex
+/// combination (1 - w) F(u1) + w F(u2) of the right-hand sides of the two candidates, w =
+/// 1 / (1 + exp((H1 - H2) / mix_eps)). Its Jacobian adds (F(u2) - F(u1)) dw/dy with
+/// dw/dy = w (1 - w) (dH2/dy - dH1/dy) / mix_eps, where dH/dx and dH/dP at fixed control
+/// (the envelope theorem) are read off F itself: F = tf (f, -dH/dx).
+fn rhs_relaxed(
+    a: &Ascent<'_>,
+    y: &[f64; NY],
+    sol: &ControlSolution,
+    out: &mut [f64; NY],
+    jac: Option<&mut [[f64; NY]; NY]>,
+) -> Result<(), Error> {
+    let (u1, u2) = (sol.pure(), sol.alt());
+    let w = sol.mix;
+    let (mut o1, mut o2) = ([0.0; NY], [0.0; NY]);
+    match jac {
+        None => {
+            rhs_at(a, y, &u1, &mut o1, None)?;
+            rhs_at(a, y, &u2, &mut o2, None)?;
+            for r in 0..NY {
+                out[r] = (1.0 - w) * o1[r] + w * o2[r];
+            }
+        }
+        Some(j) => {
+            let (mut j1, mut j2) = ([[0.0; NY]; NY], [[0.0; NY]; NY]);
+            rhs_at(a, y, &u1, &mut o1, Some(&mut j1))?;
+            rhs_at(a, y, &u2, &mut o2, Some(&mut j2))?;
+            let tf = y[I_TF];
+            if !(tf.abs() > 0.0) {
+                return Err(Error::NonFinite {
+                    what: "relaxed control at a zero final time",
+                });
+            }
+            let g = w * (1.0 - w) / a.settings.mix_eps;
+            for r in 0..NY {
+                out[r] = (1.0 - w) * o1[r] + w * o2[r];
+                for c in 0..NY {
+                    j[r][c] = (1.0 - w) * j1[r][c] + w * j2[r][c];
+                }
+            }
+            for c in 0..14 {
+                let dh = |o: &[f64; NY]| if c < 7 { -o[7 + c] / tf } else { o[c - 7] / tf };
+                let dw = g * (dh(&o2) - dh(&o1));
+                for r in 0..14 {
+                    j[r][c] += (o2[r] - o1[r]) * dw;
+                }
+            }
         }
     }
     Ok(())

@@ -50,6 +50,12 @@ impl Envelope {
     }
 }
 
+/// The switch smoothing ([`OcpSettings::mix_eps`]) of bank-limited solves that the limit's
+/// continuation from the unconstrained optimum cannot reach (the Planner's fallback): at the
+/// 55,000 ft start of Table 7.1 with |bank| <= 90 deg it leaves three midpoints relaxed, and the
+/// final weight moves by 0.01 lb between 1e-4 and 5.6e-5.
+pub const BANK_LIMIT_MIX_EPS: f64 = 1e-4;
+
 /// Settings of the optimal control problem (controls, regularization). The alpha bounds are the
 /// path constraints, Eq. (6.6), of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,6 +76,13 @@ pub struct OcpSettings {
     pub roll_ref: f64,
     /// Bank limit |roll| <= max_roll about the air-relative velocity (rad; pi: none).
     pub max_roll: f64,
+    /// Smoothing of control switches (0: none, the global maximizer alone): where the two best
+    /// local maxima of H at a midpoint (the two roll branches, or the two ends of the bank
+    /// limit) are within a few `mix_eps` of each other, the right-hand side there is their
+    /// convex combination with the weight 1 / (1 + exp((H1 - H2) / mix_eps)) of the second:
+    /// the relaxed (chattering) control of a switch inside the interval, the maximizer of
+    /// (1 - w) H1 + w H2 plus mix_eps times the entropy of w (nondimensional H units).
+    pub mix_eps: f64,
     /// Free final time inside the Newton system (true) or a fixed final time (false).
     pub free_final_time: bool,
     /// Global or local control search.
@@ -107,6 +120,7 @@ impl OcpSettings {
             eps_roll: 0.0,
             roll_ref: 0.0,
             max_roll: PI,
+            mix_eps: 0.0,
             free_final_time: true,
             control_search: ControlSearch::Global,
             search: ControlSearchSettings::default(),
@@ -140,6 +154,7 @@ impl OcpSettings {
         Error::finite("roll_ref", self.roll_ref)?;
         // A bank limit of 0 leaves no roll to choose between the branches: at least 1e-6 rad.
         Error::in_range("max_roll", self.max_roll, 1e-6, PI)?;
+        Error::in_range("mix_eps", self.mix_eps, 0.0, 1.0)?;
         self.search.validate()
     }
 }

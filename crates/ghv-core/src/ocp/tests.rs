@@ -425,9 +425,9 @@ fn ascent_workspace_memory_bytes_is_its_size_and_formula() {
     let bvp = 8 * CAP * (4 * NY * NY + 5 * NY) + 8 * (NY * NY + 5 * NY) + 40;
     assert_eq!(bvp, BvpWorkspace::<NY, CAP>::MEMORY_BYTES);
     assert_eq!(core::mem::size_of::<Node>(), 8 * NY);
-    assert_eq!(core::mem::size_of::<ControlSolution>(), 40);
-    assert_eq!(bytes, bvp + 3 * 8 * NY * CAP + 2 * 40 * CAP + 8 + 32);
-    assert_eq!(bytes, 12_848 * CAP + 3_728); // 5.16 MB
+    assert_eq!(core::mem::size_of::<ControlSolution>(), 72);
+    assert_eq!(bytes, bvp + 3 * 8 * NY * CAP + 2 * 72 * CAP + 8 + 32);
+    assert_eq!(bytes, 12_912 * CAP + 3_728); // 5.18 MB
 }
 
 static mut STATIC_WS: core::mem::MaybeUninit<AscentWorkspace<101>> =
@@ -781,4 +781,100 @@ fn atlas_candidates_are_sorted_by_distance() {
     for w in c[..n].windows(2) {
         assert!(w[0].1 <= w[1].1, "{c:?}");
     }
+}
+
+/// The relaxed switch (`OcpSettings::mix_eps`): at a point where the part of Pv normal to Vr
+/// points down and the bank limit is 90 deg, two local maxima of H nearly tie; the control is
+/// then a mixture, and the mixing term of the right-hand side's Jacobian, (F2 - F1) dw/dy,
+/// matches central differences of the map y -> control -> rhs less those of the two
+/// candidates' own right-hand sides (which the pure path's test checks).
+#[test]
+fn relaxed_switch_jacobian_matches_central_differences() {
+    use crate::dynamics::{air_velocity, wind_frame};
+    let fx = Fixture::new();
+    let env = Environment::new(280_000.0, true);
+    let (x, p0) = point(&env);
+    let mut a = ascent(fx.models(), env, x);
+    a.settings.max_roll = 90.0 * D;
+    a.settings.mix_eps = 1e-4;
+    // Alpha on its upper bound for both candidates: no inner search whose tolerance the
+    // differences below would see, so they isolate the weight's derivative.
+    a.settings.alpha_max = 3.0 * D;
+    let r = [x[0], x[1], x[2]];
+    let v = [x[3], x[4], x[5]];
+    let h_ft = (crate::ad::v3::norm(&r) - 1.0) * R0_FT;
+    let vr = air_velocity(a.models.wind, &env, &r, &v, h_ft).unwrap();
+    let (one_vr, e1, e2, _) = wind_frame(&r, &vr).unwrap();
+    let mut found = None;
+    // Pv's downward part sets the gap between the candidates (alpha on its lower bound
+    // upright, pushing down, and alpha on its upper bound with the roll on an end of the limit):
+    // the first that leaves a mixture well inside (0, 1/2].
+    for c1 in (0..2000).map(|i| -0.05 + 1e-5 * f64::from(i)) {
+        let mut p = p0;
+        for i in 0..3 {
+            p[3 + i] = 0.35 * one_vr[i] + c1 * e1[i] + 1e-4 * e2[i];
+        }
+        let sol = optimal_control(&a.models, &env, &a.settings, &x, &p, 0.0).unwrap();
+        if sol.mix > 0.05 && sol.mix < 0.45 {
+            found = Some((p, sol));
+            break;
+        }
+    }
+    let (p, sol) = found.expect("a point with a mixed control");
+    assert!(sol.roll_bound != 0 || sol.alt_roll_bound != 0, "{sol:?}");
+    assert!(sol.bound != 0 && sol.alt_bound != 0, "{sol:?}");
+    let mut y = [0.0; NY];
+    y[..7].copy_from_slice(&x);
+    y[7..14].copy_from_slice(&p);
+    y[I_TF] = 0.21;
+    let sol_at = |y: &[f64; NY]| {
+        let (x, p) = split(y);
+        optimal_control(&a.models, &env, &a.settings, &x, &p, 0.0).unwrap()
+    };
+    let rhs = |y: &[f64; NY], u: &ControlSolution, jac: Option<&mut [[f64; NY]; NY]>| {
+        let mut f = [0.0; NY];
+        rhs_at(&a, y, u, &mut f, jac).unwrap();
+        f
+    };
+    let (mut j, mut j1, mut j2) = ([[0.0; NY]; NY], [[0.0; NY]; NY], [[0.0; NY]; NY]);
+    rhs(&y, &sol, Some(&mut j));
+    rhs(&y, &sol.pure(), Some(&mut j1));
+    rhs(&y, &sol.alt(), Some(&mut j2));
+    let w = sol.mix;
+    let mut worst: f64 = 0.0;
+    let mut size: f64 = 0.0;
+    for c in 0..=I_TF {
+        // Small steps: the weight's logistic turns on the scale of mix_eps in H, and H moves
+        // by ~1e3 per unit of position.
+        let e = 1e-9 * y[c].abs().max(1e-2);
+        let (mut yp, mut ym) = (y, y);
+        yp[c] += e;
+        ym[c] -= e;
+        let (sp, sm) = (sol_at(&yp), sol_at(&ym));
+        assert!(sp.mix > 0.0 && sm.mix > 0.0);
+        let d = |f: fn(&ControlSolution) -> ControlSolution| {
+            let (fp, fm) = (rhs(&yp, &f(&sp), None), rhs(&ym, &f(&sm), None));
+            let out: [f64; NY] = core::array::from_fn(|r| (fp[r] - fm[r]) / (2.0 * e));
+            out
+        };
+        let (dfull, d1, d2) = (d(|u| *u), d(|u| u.pure()), d(|u| u.alt()));
+        for r in 0..14 {
+            let term = j[r][c] - (1.0 - w) * j1[r][c] - w * j2[r][c];
+            let fd = dfull[r] - (1.0 - w) * d1[r] - w * d2[r];
+            worst = worst.max((term - fd).abs());
+            size = size.max(term.abs());
+        }
+    }
+    assert!(size > 1.0, "no mixing term to check: {size}");
+    assert!(
+        worst < 1e-5 * size,
+        "mixing term vs central differences: {worst:e} of {size:e} (mix {w})"
+    );
+    // Without the smoothing the same point has the maximizer alone.
+    a.settings.mix_eps = 0.0;
+    let pure = optimal_control(&a.models, &env, &a.settings, &x, &p, 0.0).unwrap();
+    assert_eq!(
+        (pure.alpha, pure.roll, pure.mix),
+        (sol.alpha, sol.roll, 0.0)
+    );
 }

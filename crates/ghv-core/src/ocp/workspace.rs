@@ -14,8 +14,8 @@ use core::mem::MaybeUninit;
 /// # Memory
 /// The BVP workspace ([`BvpWorkspace::MEMORY_BYTES`]: `8 CAP (4*19^2 + 5*19) + 8 (19^2 + 5*19)
 /// + 40` bytes), three node arrays (`nodes` and the two of `prev`: 152 bytes a node), two
-/// control arrays (`controls`, `reference`: 40 bytes an entry) of `CAP` entries, `m` and the
-/// grid (32 bytes): `12,848 CAP + 3,728` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.16 MB for
+/// control arrays (`controls`, `reference`: 72 bytes an entry) of `CAP` entries, `m` and the
+/// grid (32 bytes): `12,912 CAP + 3,728` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.18 MB for
 /// `CAP = 401`.
 /// Build it once: [`AscentWorkspace::new_boxed`] (std) or [`AscentWorkspace::init_in`] in
 /// caller memory (a `static`, no std); nothing is allocated afterwards.
