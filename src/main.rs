@@ -1,7 +1,7 @@
 //! The `ghv` command line.
 //!
 //! ```text
-//! ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--verbose]
+//! ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--verbose] [--all-extremals]
 //! ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop] [--tail time|speed|track]
 //! ghv campaign SPEC.toml [--runs N] [--seed S] [--threads T] [--out DIR] [--rerun ID] [--json]
 //! ghv regenerate-seed FILE
@@ -47,7 +47,9 @@ impl Cmd {
     /// The command's usage line.
     fn usage(self) -> &'static str {
         match self {
-            Cmd::Solve => "ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--verbose]",
+            Cmd::Solve => {
+                "ghv solve [SCENARIO.toml] [--json] [--csv FILE] [--verbose] [--all-extremals]"
+            }
             Cmd::Simulate => {
                 "ghv simulate [SCENARIO.toml] [--json] [--csv FILE] [--open-loop] [--tail time|speed|track]"
             }
@@ -181,6 +183,10 @@ fn options_help(c: Cmd) -> &'static str {
             "  --json          print the solution as one JSON object instead of the summary\n",
             "  --csv FILE      also write the node histories to FILE (CSV, time_s first, one row per node)\n",
             "  -v, --verbose   print each continuation step of a cold solve on stderr\n",
+            "  --all-extremals solve each extremal family of the scenario from its own start (the\n",
+            "                  default; where it banks past 90 deg, upright (|bank| <= 90) and that one\n",
+            "                  released back to the scenario's limit), report them all (JSON:\n",
+            "                  \"extremals\") and return the best (heaviest final weight)\n",
             "  -h, --help      print this help\n",
         ),
         Cmd::Simulate => concat!(
@@ -557,6 +563,7 @@ struct Opts {
     json: bool,
     csv: Option<String>,
     verbose: bool,
+    all_extremals: bool,
     help: bool,
     sim: ghv_guidance::sim::SimOptions,
     runs: Option<u64>,
@@ -567,7 +574,7 @@ struct Opts {
 }
 
 /// Parses the options of a command: `--json` and `--csv` for `solve` and `simulate`,
-/// `--verbose` for `solve`, `--open-loop` and `--tail` for `simulate`, `--runs`, `--seed`,
+/// `--verbose` and `--all-extremals` for `solve`, `--open-loop` and `--tail` for `simulate`, `--runs`, `--seed`,
 /// `--threads`, `--out`, `--rerun` and `--json` for `campaign`, `--help` for all.
 fn parse(args: &[String], cmd: Cmd) -> Result<Opts, String> {
     let mut o = Opts {
@@ -575,6 +582,7 @@ fn parse(args: &[String], cmd: Cmd) -> Result<Opts, String> {
         json: false,
         csv: None,
         verbose: false,
+        all_extremals: false,
         help: false,
         sim: ghv_guidance::sim::SimOptions::default(),
         runs: None,
@@ -605,6 +613,7 @@ fn parse(args: &[String], cmd: Cmd) -> Result<Opts, String> {
                 o.out = Some(it.next().ok_or("--out needs a file name")?.clone())
             }
             "--verbose" | "-v" if solve => o.verbose = true,
+            "--all-extremals" if solve => o.all_extremals = true,
             "--csv" if solve || simulate => {
                 o.csv = Some(it.next().ok_or("--csv needs a file name")?.clone())
             }
@@ -677,7 +686,12 @@ fn solve(opts: &Opts) -> ExitCode {
     };
     let mut planner = Planner::new();
     planner.verbose = opts.verbose;
-    match planner.solve(&sc, None) {
+    let solved = if opts.all_extremals {
+        planner.solve_extremals(&sc)
+    } else {
+        planner.solve(&sc, None)
+    };
+    match solved {
         Ok(sol) => output(
             opts,
             &sol,
@@ -750,6 +764,19 @@ fn print_summary(sc: &Scenario, s: &Solution) {
         s.intervals,
         s.solve_time_ms
     );
+    if let Some(list) = &s.extremals {
+        println!("  extremal families (* the one returned):");
+        for e in list {
+            let mark = if e.best { "*" } else { " " };
+            match (e.final_weight_lb, e.final_time_s, e.max_bank_deg) {
+                (Some(w), Some(t), Some(b)) => println!(
+                    "  {mark} {:<24} {w:>11.1} lb  {t:>7.2} s  max bank {b:>6.1} deg  {} its  {}",
+                    e.family, e.newton_iterations, e.start
+                ),
+                _ => println!("  {mark} {:<24} not converged: {}", e.family, e.start),
+            }
+        }
+    }
 }
 
 fn simulate(opts: &Opts) -> ExitCode {

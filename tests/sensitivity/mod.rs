@@ -438,3 +438,114 @@ fn midpoint_reflight(sc: &Scenario, s: &Solution, max_bank_deg: f64) -> ([f64; 4
     ];
     (e, env.scales.weight_lb(x[6]))
 }
+
+/// `ghv solve --all-extremals` on the nominal case, whose optimum banks to 54 deg: one family
+/// ("default"), marked best, and every figure of the JSON but the start, the iteration count
+/// and the time as the plain solve's.
+#[test]
+fn all_extremals_on_the_nominal_case_is_the_plain_solve() {
+    let (code, plain, _) = crate::common::run_ghv(&["solve", "--json"]);
+    assert_eq!(code, Some(0));
+    let (code, all, err) = crate::common::run_ghv(&["solve", "--json", "--all-extremals"]);
+    assert_eq!(code, Some(0), "{err}");
+    let plain: serde_json::Value = serde_json::from_str(&plain).unwrap();
+    let mut all: serde_json::Value = serde_json::from_str(&all).unwrap();
+    assert!(plain.get("extremals").is_none());
+    let list = all["extremals"].as_array().unwrap().clone();
+    assert_eq!(list.len(), 1, "{list:?}");
+    assert_eq!(list[0]["family"], "default");
+    assert_eq!(list[0]["best"], true);
+    assert_eq!(list[0]["final_weight_lb"], plain["final_weight_lb"]);
+    let obj = all.as_object_mut().unwrap();
+    obj.remove("extremals");
+    for k in ["start", "newton_iterations", "solve_time_ms"] {
+        obj.remove(k);
+    }
+    let mut plain = plain;
+    let p = plain.as_object_mut().unwrap();
+    for k in ["start", "newton_iterations", "solve_time_ms"] {
+        p.remove(k);
+    }
+    assert_eq!(all, plain);
+}
+
+/// `ghv solve --all-extremals` on the 55,000 ft case of Table 7.1: the default (rolled) and the
+/// upright families converge with different weights, each equal to an independent solve of
+/// its problem (the scenario alone; with `max_bank_deg = 90`), and the best (the rolled one,
+/// heavier) is the solution returned.
+#[test]
+#[ignore = "three cold solves by the CLI and two by the planner (~50 s in release)"]
+fn all_extremals_55kft_reports_rolled_and_upright_and_returns_the_best() {
+    let dir = std::env::temp_dir().join(format!("ghv-ext-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("k55.toml");
+    std::fs::write(&path, "[initial]\naltitude_ft = 55000\n").unwrap();
+    let (code, out, err) =
+        crate::common::run_ghv(&["solve", path.to_str().unwrap(), "--json", "--all-extremals"]);
+    assert_eq!(code, Some(0), "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let list = j["extremals"].as_array().unwrap();
+    let fam = |name: &str| {
+        list.iter()
+            .find(|e| e["family"] == name)
+            .unwrap_or_else(|| panic!("no family {name}: {list:?}"))
+    };
+    let (d, u) = (fam("default"), fam("upright"));
+    assert_eq!(
+        (d["converged"].as_bool(), u["converged"].as_bool()),
+        (Some(true), Some(true))
+    );
+    let sc = scenario(55_000.0, 130_000.0, 14_000.0, None);
+    let rolled = Planner::new().solve(&sc, None).unwrap();
+    let mut up_sc = sc.clone();
+    up_sc.constraints.max_bank_deg = Some(90.0);
+    let upright = Planner::new().solve(&up_sc, None).unwrap();
+    let w = |e: &serde_json::Value| e["final_weight_lb"].as_f64().unwrap();
+    assert_within!(
+        w(d),
+        rolled.final_weight_lb,
+        1e-6,
+        "default family vs the plain solve"
+    );
+    assert_within!(
+        w(u),
+        upright.final_weight_lb,
+        1e-6,
+        "upright family vs its own solve"
+    );
+    assert!(u["max_bank_deg"].as_f64().unwrap() <= 90.0 + 1e-9);
+    assert!(
+        w(d) - w(u) > 500.0,
+        "distinct extremals: {} vs {}",
+        w(d),
+        w(u)
+    );
+    // The best converged family is returned, and marked.
+    let best = list
+        .iter()
+        .filter(|e| e["converged"] == true && e["feasible"] == true)
+        .max_by(|a, b| w(a).total_cmp(&w(b)))
+        .unwrap();
+    assert_eq!(best["best"], true);
+    assert_eq!(list.iter().filter(|e| e["best"] == true).count(), 1);
+    assert_within!(
+        j["final_weight_lb"].as_f64().unwrap(),
+        w(best),
+        0.0,
+        "returned solution"
+    );
+    assert_within!(
+        w(best),
+        rolled.final_weight_lb,
+        1e-6,
+        "the best is the rolled optimum"
+    );
+    for e in list {
+        eprintln!(
+            "[extremals] 55,000 ft: {} converged {} W {:?} lb, tf {:?} s, max bank {:?} deg, {} its, best {}: {}",
+            e["family"], e["converged"], e["final_weight_lb"].as_f64(), e["final_time_s"].as_f64(),
+            e["max_bank_deg"].as_f64(), e["newton_iterations"], e["best"], e["start"]
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

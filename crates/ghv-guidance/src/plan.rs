@@ -227,6 +227,11 @@ pub struct Solution {
     /// Derivatives of the final weight with respect to the scenario's inputs, from the
     /// solution's multipliers ([`Sensitivities`]).
     pub sensitivities: Sensitivities,
+    /// The extremal families solved by [`Planner::solve_extremals`] (`ghv solve
+    /// --all-extremals`), this solution the best of them; `None` (and absent from the JSON)
+    /// for a plain solve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub extremals: Option<Vec<Extremal>>,
     /// Histories over the nodes.
     pub histories: Histories,
     /// The solver's node vectors (nondimensional), for warm starts.
@@ -239,6 +244,67 @@ pub struct Solution {
     #[serde(skip)]
     pub grid: Grid,
 }
+
+/// One extremal family of a scenario as [`Planner::solve_extremals`] reports it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Extremal {
+    /// The family: "default" (the scenario's solve), "upright" (|bank| <= 90 deg imposed),
+    /// "released from upright" (the upright extremal continued back to the scenario's limit).
+    pub family: String,
+    /// The solve converged.
+    pub converged: bool,
+    /// Final weight (lb), when converged.
+    pub final_weight_lb: Option<f64>,
+    /// Final time (s), when converged.
+    pub final_time_s: Option<f64>,
+    /// Largest |bank| over the nodes (deg), when converged.
+    pub max_bank_deg: Option<f64>,
+    /// How it was solved (the `start` of its solution), or why it failed.
+    pub start: String,
+    /// Newton iterations it took (0 when it failed before any were counted).
+    pub newton_iterations: usize,
+    /// A solution of the scenario's own problem (its bank limit at most as tight as the
+    /// scenario's): a candidate for the best. "upright" is one only when the scenario's limit
+    /// is 90 deg or looser, which is always the case when it is tried.
+    pub feasible: bool,
+    /// This family's solution is the one returned.
+    pub best: bool,
+}
+
+impl Extremal {
+    fn of(family: &str, r: &Result<Solution, PlanError>) -> Self {
+        match r {
+            Ok(s) => Extremal {
+                family: family.into(),
+                converged: true,
+                final_weight_lb: Some(s.final_weight_lb),
+                final_time_s: Some(s.final_time_s),
+                max_bank_deg: Some(s.max_bank_deg),
+                start: s.start.clone(),
+                newton_iterations: s.newton_iterations,
+                feasible: true,
+                best: false,
+            },
+            Err(e) => Extremal {
+                family: family.into(),
+                converged: false,
+                final_weight_lb: None,
+                final_time_s: None,
+                max_bank_deg: None,
+                start: e.to_string(),
+                newton_iterations: match e {
+                    PlanError::NotConverged { iterations, .. } => *iterations,
+                    _ => 0,
+                },
+                feasible: false,
+                best: false,
+            },
+        }
+    }
+}
+
+/// The bank limit of the upright family (deg).
+pub const UPRIGHT_BANK_DEG: f64 = 90.0;
 
 /// Derivatives of the final weight (lb) of the optimum with respect to the scenario's inputs
 /// in interface units, from the solution's multipliers (`ghv_core::ocp::sensitivity`): the
@@ -489,6 +555,17 @@ fn sensitivities(
     })
 }
 
+/// What a solve path hands to [`Planner::finish`].
+struct Done {
+    last: BvpReport,
+    iterations: usize,
+    steps: usize,
+    start: String,
+    elapsed_ms: f64,
+    max_roll: f64,
+    mix_eps: f64,
+}
+
 /// Owns the models and the workspace; reuse it for many solves.
 pub struct Planner {
     ws: Box<AscentWorkspace<CAP>>,
@@ -526,18 +603,8 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
-        // The scenario's `[model]` factors on the planner's models (the truth's path too):
-        // they multiply the planner's own, so a planner built for a perturbed model keeps it.
-        let own = self.models.factors();
-        let factors = crate::models::ModelFactors {
-            density_factor: own.density_factor * sc.model.density_factor,
-            thrust_factor: own.thrust_factor * sc.model.thrust_factor,
-            cl0_factor: own.cl0_factor * sc.model.cl0_factor,
-        };
-        let set = self
-            .models
-            .with_factors(&factors, &MODEL_KEYS)
-            .map_err(crate::ScenarioError::from)?;
+        // The scenario's `[model]` factors on the planner's models (the truth's path too).
+        let set = self.planning_models(sc)?;
         let base = OcpSettings::for_models(&set.models());
         // The bank limit: a warm start solves with it directly (its previous solution is
         // expected to have it); a cold solve finds the unconstrained optimum first and then
@@ -640,8 +707,29 @@ impl Planner {
             }
         };
         let elapsed = t0.elapsed().as_secs_f64() * 1e3;
+        let done = Done {
+            last,
+            iterations,
+            steps,
+            start,
+            elapsed_ms: elapsed,
+            max_roll,
+            mix_eps,
+        };
+        self.finish(&set, sc, &goal, scales, done)
+    }
+
+    /// The solution in the workspace summarized, with its sensitivities and the solve's figures.
+    fn finish(
+        &mut self,
+        set: &ModelSet,
+        sc: &Scenario,
+        goal: &Params,
+        scales: Scales,
+        done: Done,
+    ) -> Result<Solution, PlanError> {
         let m = self.ws.m;
-        let mut sol = self.summarize(&set, sc, &goal, scales, m, &last, max_roll)?;
+        let mut sol = self.summarize(set, sc, goal, scales, m, &done.last, done.max_roll)?;
         let env = Environment {
             scales,
             omega: goal.omega,
@@ -649,18 +737,197 @@ impl Planner {
         let settings = OcpSettings {
             alpha_min: goal.alpha_min,
             alpha_max: goal.alpha_max,
-            eps_roll: goal_eps_roll(&goal),
-            max_roll,
-            mix_eps,
+            eps_roll: goal_eps_roll(goal),
+            max_roll: done.max_roll,
+            mix_eps: done.mix_eps,
             ..OcpSettings::for_models(&set.models())
         };
         sol.sensitivities =
-            sensitivities(&mut self.ws, &set, sc, &goal, &env, &settings, &sol.nodes)?;
-        sol.newton_iterations = iterations;
-        sol.continuation_steps = steps;
-        sol.start = start;
-        sol.solve_time_ms = elapsed;
+            sensitivities(&mut self.ws, set, sc, goal, &env, &settings, &sol.nodes)?;
+        sol.newton_iterations = done.iterations;
+        sol.continuation_steps = done.steps;
+        sol.start = done.start;
+        sol.solve_time_ms = done.elapsed_ms;
         Ok(sol)
+    }
+
+    /// The scenario's extremal families, each solved from its own start, all reported
+    /// ([`Solution::extremals`]) and the best (heaviest final weight among the converged
+    /// solutions of the scenario's own problem) returned (`ghv solve --all-extremals`):
+    /// - "default": the scenario solved as [`Planner::solve`] does (cold);
+    /// - where the default banks past [`UPRIGHT_BANK_DEG`] and the scenario's own limit allows
+    ///   that: "upright", the scenario with |bank| <= 90 deg (a feasible point of the
+    ///   scenario's problem, at least as light as its optimum), and "released from upright",
+    ///   that extremal continued back to the scenario's limit (the limit raised from 90 deg
+    ///   with the switches relaxed, then a pure solve), which may end on another rolled
+    ///   extremal than the default's.
+    ///
+    /// The families are tried in that order; a failed one is reported (converged false, the
+    /// reason in `start`). An error only when no family converged (the default's).
+    pub fn solve_extremals(&mut self, sc: &Scenario) -> Result<Solution, PlanError> {
+        let t0 = std::time::Instant::now();
+        let default = self.solve(sc, None);
+        if let Err(PlanError::Scenario(_) | PlanError::Infeasible(_)) = default {
+            return default;
+        }
+        let mut found: Vec<(Extremal, Option<Solution>)> = vec![(
+            Extremal::of("default", &default),
+            default.as_ref().ok().cloned(),
+        )];
+        let own_roll = sc.constraints.max_roll()?;
+        let rolls_past = default
+            .as_ref()
+            .map_or(true, |s| s.max_bank_deg > UPRIGHT_BANK_DEG + 1e-9);
+        if rolls_past && own_roll > UPRIGHT_BANK_DEG / DEG {
+            let mut up_sc = sc.clone();
+            up_sc.constraints.max_bank_deg = Some(UPRIGHT_BANK_DEG);
+            let upright = self.solve(&up_sc, None);
+            found.push((
+                Extremal::of("upright", &upright),
+                upright.as_ref().ok().cloned(),
+            ));
+            if let Ok(up) = &upright {
+                let released = self.release_limit(sc, up);
+                found.push((
+                    Extremal::of("released from upright", &released),
+                    released.ok(),
+                ));
+            }
+        }
+        let best = found
+            .iter()
+            .enumerate()
+            .filter(|(_, (e, s))| e.feasible && s.is_some())
+            .max_by(|a, b| {
+                let w = |x: &(usize, &(Extremal, Option<Solution>))| {
+                    x.1 .0.final_weight_lb.unwrap_or(f64::NEG_INFINITY)
+                };
+                w(a).total_cmp(&w(b))
+            })
+            .map(|(k, _)| k);
+        let Some(k) = best else {
+            return default;
+        };
+        found[k].0.best = true;
+        let list: Vec<Extremal> = found.iter().map(|(e, _)| e.clone()).collect();
+        let mut sol = found.swap_remove(k).1.ok_or_else(|| {
+            PlanError::Model(ghv_core::Error::Invalid {
+                what: "the best extremal has no solution",
+            })
+        })?;
+        sol.start = format!("{} [extremal family \"{}\"]", sol.start, list[k].family);
+        sol.newton_iterations = list.iter().map(|e| e.newton_iterations).sum();
+        sol.solve_time_ms = t0.elapsed().as_secs_f64() * 1e3;
+        sol.extremals = Some(list);
+        Ok(sol)
+    }
+
+    /// The family "released from upright" of [`Planner::solve_extremals`]: the upright
+    /// solution `up` continued in the bank limit from [`UPRIGHT_BANK_DEG`] to the scenario's
+    /// (none: 180 deg), the switches relaxed along the way (`BANK_LIMIT_MIX_EPS`), then one
+    /// pure Newton solve (kept if it converges; else the relaxed solution is returned and its
+    /// start says so).
+    fn release_limit(&mut self, sc: &Scenario, up: &Solution) -> Result<Solution, PlanError> {
+        let t0 = std::time::Instant::now();
+        let (goal, scales) = scenario_params(sc)?;
+        let set = self.planning_models(sc)?;
+        let models = set.models();
+        let base = OcpSettings::for_models(&models);
+        let max_roll = sc.constraints.max_roll()?;
+        let from = UPRIGHT_BANK_DEG / DEG;
+        let eps_roll = goal_eps_roll(&goal);
+        let m = up.nodes.len().saturating_sub(1);
+        self.ws.grid = up.grid;
+        self.ws.load_on(&up.nodes, None, up.grid, m)?;
+        let verbose = self.verbose;
+        let c = self.ws.continuation(
+            |s| {
+                let b = OcpSettings {
+                    max_roll: from + s * (max_roll - from),
+                    mix_eps: BANK_LIMIT_MIX_EPS,
+                    eps_roll,
+                    ..base
+                };
+                goal.ascent(models, scales, &b)
+            },
+            &self.continuation,
+            |s, r, _| {
+                if verbose {
+                    eprintln!(
+                        "  {:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                        "limit released", r.status, r.iterations, r.residual
+                    );
+                }
+            },
+        )?;
+        if !c.converged() {
+            return Err(PlanError::NotConverged {
+                status: format!("{:?}", c.last.status),
+                iterations: c.newton_iterations,
+                link: "limit released".into(),
+                reached: c.reached,
+                reason: c.status.to_string(),
+            });
+        }
+        let mut iterations = c.newton_iterations;
+        let mut last = c.last;
+        let saved: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
+        let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();
+        let pure = OcpSettings {
+            max_roll,
+            eps_roll,
+            ..base
+        };
+        let p = self.ws.solve(
+            &goal.ascent(models, scales, &pure)?,
+            &self.continuation.newton,
+        )?;
+        iterations += p.iterations;
+        let released = format!(
+            "released from the upright extremal ({:.0} -> {:.0} deg)",
+            UPRIGHT_BANK_DEG,
+            max_roll * DEG
+        );
+        let (start, mix_eps) = if p.converged() {
+            last = p;
+            (released, 0.0)
+        } else {
+            self.ws.nodes[..=m].copy_from_slice(&saved);
+            self.ws.controls[..=m].copy_from_slice(&controls);
+            self.ws.reference[..=m].copy_from_slice(&controls);
+            let mixed = controls[..m].iter().filter(|c| c.mix > 1e-6).count();
+            (
+                format!(
+                    "{released}, switches relaxed at {mixed} midpoints (mix_eps {BANK_LIMIT_MIX_EPS:e})"
+                ),
+                BANK_LIMIT_MIX_EPS,
+            )
+        };
+        let done = Done {
+            last,
+            iterations,
+            steps: c.steps,
+            start,
+            elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+            max_roll,
+            mix_eps,
+        };
+        self.finish(&set, sc, &goal, scales, done)
+    }
+
+    /// The planner's models with the scenario's `[model]` factors applied (they multiply the
+    /// planner's own, so a planner built for a perturbed model keeps it).
+    fn planning_models(&self, sc: &Scenario) -> Result<ModelSet, PlanError> {
+        let own = self.models.factors();
+        let factors = crate::models::ModelFactors {
+            density_factor: own.density_factor * sc.model.density_factor,
+            thrust_factor: own.thrust_factor * sc.model.thrust_factor,
+            cl0_factor: own.cl0_factor * sc.model.cl0_factor,
+        };
+        Ok(self
+            .models
+            .with_factors(&factors, &MODEL_KEYS)
+            .map_err(crate::ScenarioError::from)?)
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
@@ -974,6 +1241,7 @@ impl Planner {
             intervals: m,
             max_abs_dh_dalpha: max_dh,
             sensitivities: Sensitivities::default(),
+            extremals: None,
             histories: h,
             nodes,
             params: Some(*goal),

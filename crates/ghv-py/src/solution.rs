@@ -127,6 +127,31 @@ impl Solution {
         }
         Ok(d)
     }
+    /// The extremal families of `solve(..., extremals=True)`: a list of dicts (`family`,
+    /// `converged`, `final_weight_lb`, `final_time_s`, `max_bank_deg`, `start`,
+    /// `newton_iterations`, `feasible`, `best`), this solution the best; None for a plain
+    /// solve.
+    #[getter]
+    fn extremals<'py>(&self, py: Python<'py>) -> PyResult<Option<Vec<Bound<'py, PyDict>>>> {
+        let Some(list) = &self.inner.extremals else {
+            return Ok(None);
+        };
+        let mut out = Vec::with_capacity(list.len());
+        for e in list {
+            let d = PyDict::new(py);
+            d.set_item("family", &e.family)?;
+            d.set_item("converged", e.converged)?;
+            d.set_item("final_weight_lb", e.final_weight_lb)?;
+            d.set_item("final_time_s", e.final_time_s)?;
+            d.set_item("max_bank_deg", e.max_bank_deg)?;
+            d.set_item("start", &e.start)?;
+            d.set_item("newton_iterations", e.newton_iterations)?;
+            d.set_item("feasible", e.feasible)?;
+            d.set_item("best", e.best)?;
+            out.push(d);
+        }
+        Ok(Some(out))
+    }
     /// The scenario solved.
     #[getter]
     fn scenario(&self) -> Scenario {
@@ -207,19 +232,33 @@ fn scenario_arg(
 ///
 /// `scenario` is a `Scenario`, a TOML file path or TOML text (default: the nominal case);
 /// `nodes` overrides the grid intervals M (default 100); `warm_start` is a previous solution
-/// of a neighbouring scenario to continue from. The GIL is released while the solver runs.
-/// Raises `ScenarioError` for a bad scenario and `ConvergenceError` when the solve fails.
+/// of a neighbouring scenario to continue from; `extremals=True` solves each extremal family
+/// of the scenario from its own start (as `ghv solve --all-extremals`), returns the best and
+/// lists them all in `Solution.extremals` (not with `warm_start`). The GIL is released while
+/// the solver runs. Raises `ScenarioError` for a bad scenario and `ConvergenceError` when the
+/// solve fails.
 #[pyfunction]
-#[pyo3(signature = (scenario=None, *, nodes=None, warm_start=None))]
+#[pyo3(signature = (scenario=None, *, nodes=None, warm_start=None, extremals=false))]
 pub fn solve(
     py: Python<'_>,
     scenario: Option<&Bound<'_, PyAny>>,
     nodes: Option<usize>,
     warm_start: Option<PyRef<'_, Solution>>,
+    extremals: bool,
 ) -> PyResult<Solution> {
     let sc = scenario_arg(scenario, nodes)?;
+    if extremals && warm_start.is_some() {
+        return Err(value_error("extremals=True solves cold: no warm_start").into());
+    }
     let warm = warm_start.map(|w| Arc::clone(&w.inner));
-    let result = py.detach(|| Planner::new().solve(&sc, warm.as_deref()));
+    let result = py.detach(|| {
+        let mut planner = Planner::new();
+        if extremals {
+            planner.solve_extremals(&sc)
+        } else {
+            planner.solve(&sc, warm.as_deref())
+        }
+    });
     let sol = result.map_err(Error::from)?;
     Ok(Solution {
         inner: Arc::new(sol),

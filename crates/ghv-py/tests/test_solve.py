@@ -288,3 +288,30 @@ def test_python_m_ghv_solve(tmp_path, nominal):
     assert png.stat().st_size > 1000 and csv.stat().st_size > 1000
     r = subprocess.run([sys.executable, "-m", "ghv", "solve", str(sc)], capture_output=True, text=True)
     assert r.returncode == 0 and "final weight (lb)" in r.stdout
+
+
+@pytest.mark.slow
+def test_extremals_55kft_reports_the_families_and_returns_the_best():
+    """solve(..., extremals=True) on the 55,000 ft case of Table 7.1: the default (rolled) and
+    the upright families with different weights, the best (heaviest) returned, and the weights
+    equal to independent solves of each (the scenario alone, and with max_bank_deg = 90)."""
+    text = "[initial]\naltitude_ft = 55000\n"
+    s = ghv.solve(text, extremals=True)
+    fam = {e["family"]: e for e in s.extremals}
+    assert {"default", "upright"} <= set(fam), s.extremals
+    rolled = ghv.solve(text)
+    upright = ghv.solve(text + "[constraints]\nmax_bank_deg = 90\n")
+    assert close(fam["default"]["final_weight_lb"], rolled.final_weight_lb)
+    assert close(fam["upright"]["final_weight_lb"], upright.final_weight_lb)
+    assert upright.final_weight_lb < rolled.final_weight_lb - 500.0
+    assert fam["upright"]["max_bank_deg"] <= 90.0 + 1e-9
+    best = max(
+        (e for e in s.extremals if e["converged"] and e["feasible"]),
+        key=lambda e: e["final_weight_lb"],
+    )
+    assert best["best"] and sum(e["best"] for e in s.extremals) == 1
+    assert close(s.final_weight_lb, best["final_weight_lb"])
+    assert close(s.final_weight_lb, rolled.final_weight_lb)
+    assert json.loads(s.to_json())["extremals"] == s.extremals
+    assert ghv.solve().extremals is None
+    assert "extremals" not in json.loads(ghv.solve().to_json())

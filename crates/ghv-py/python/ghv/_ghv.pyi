@@ -109,6 +109,10 @@ class Solution:
         """d(final weight) per unit of each input (lb/ft, lb per ft/s, lb/deg, lb/lb, lb per factor)."""
         ...
     @property
+    def extremals(self) -> Optional[List[Dict[str, Any]]]:
+        """The extremal families of ``solve(..., extremals=True)`` (None for a plain solve)."""
+        ...
+    @property
     def scenario(self) -> Scenario: ...
     @property
     def histories(self) -> Dict[str, _Array]: ...
@@ -202,6 +206,7 @@ def solve(
     *,
     nodes: Optional[int] = None,
     warm_start: Optional[Solution] = None,
+    extremals: bool = False,
 ) -> Solution: ...
 def solve_many(
     scenarios: Iterable[_ScenarioArg],
