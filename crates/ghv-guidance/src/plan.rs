@@ -810,11 +810,12 @@ impl Planner {
         };
         found[k].0.best = true;
         let list: Vec<Extremal> = found.iter().map(|(e, _)| e.clone()).collect();
-        let mut sol = found.swap_remove(k).1.ok_or_else(|| {
-            PlanError::Model(ghv_core::Error::Invalid {
+        let mut sol = found
+            .swap_remove(k)
+            .1
+            .ok_or(PlanError::Model(ghv_core::Error::Invalid {
                 what: "the best extremal has no solution",
-            })
-        })?;
+            }))?;
         sol.start = format!("{} [extremal family \"{}\"]", sol.start, list[k].family);
         sol.newton_iterations = list.iter().map(|e| e.newton_iterations).sum();
         sol.solve_time_ms = t0.elapsed().as_secs_f64() * 1e3;
