@@ -549,3 +549,48 @@ fn all_extremals_55kft_reports_rolled_and_upright_and_returns_the_best() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The guidance honours `max_bank_deg`: the nominal case with a 30 deg limit flown closed loop
+/// (re-plans every second with the limit, the tail's plane correction clamped), with and
+/// without a 0.5 s attitude lag: the flown bank stays within the limit at every step (the lag
+/// moves the flown roll toward commands that are all within it, so no slack is needed), the
+/// targets are met, and the free run banks past 30 deg (the limit is active).
+#[test]
+#[ignore = "three closed-loop flights (~10 s in release)"]
+fn guidance_keeps_the_bank_limit_closed_loop() {
+    use ghv_guidance::sim::{simulate, SimOptions};
+    let max_roll = |r: &ghv_guidance::sim::SimResult| {
+        r.histories["roll_deg"]
+            .iter()
+            .fold(0.0f64, |a, b| a.max(b.abs()))
+    };
+    let free = simulate(&Scenario::nominal(), &SimOptions::default()).expect("free run");
+    assert!(free.targets_met);
+    assert!(max_roll(&free) > 50.0, "{}", max_roll(&free));
+    for lag in [0.0, 0.5] {
+        let mut sc = Scenario::nominal();
+        sc.constraints.max_bank_deg = Some(30.0);
+        sc.truth.attitude_lag_s = lag;
+        let r = simulate(&sc, &SimOptions::default()).expect("bank-limited run");
+        let worst = max_roll(&r);
+        eprintln!(
+            "[bank] closed loop, |bank| <= 30 deg, attitude lag {lag} s: max |roll| {worst:.6} deg, \
+             targets met {}, W_f {:.1} lb (plan {:.1} lb), errors {:.3} ft, {:.3} ft/s, {:.5} deg, \
+             {:.5} deg; {} re-plans, {} failed (free run: max |roll| {:.1} deg, W_f {:.1} lb)",
+            r.targets_met,
+            r.final_weight_lb,
+            r.plan_final_weight_lb,
+            r.altitude_error_ft,
+            r.speed_error_ft_s,
+            r.inclination_error_deg,
+            r.flight_path_error_deg,
+            r.replans,
+            r.replan_failures,
+            max_roll(&free),
+            free.final_weight_lb
+        );
+        assert!(r.targets_met, "lag {lag}: targets missed");
+        assert!(worst <= 30.0 + 1e-9, "lag {lag}: max |roll| {worst}");
+        assert!(worst > 29.0, "lag {lag}: the limit binds: {worst}");
+    }
+}

@@ -336,6 +336,8 @@ impl ghv_config {
             earth_rotating: flag(self.earth_rotating)?,
             alpha_min_deg: self.alpha_min_deg,
             alpha_max_deg: self.alpha_max_deg,
+            // No bank limit through the C ABI (its config struct has no field for it).
+            max_bank_deg: 180.0,
             nodes: self.nodes as usize,
             max_nodes: self.max_nodes as usize,
             rate_hz: self.rate_hz,

@@ -108,6 +108,9 @@ pub struct GuidanceConfig {
     pub alpha_min_deg: f64,
     /// Upper angle-of-attack bound (deg).
     pub alpha_max_deg: f64,
+    /// Bank limit |bank| <= max_bank_deg about the air-relative velocity (deg; 180: none), for
+    /// the plans and the commands.
+    pub max_bank_deg: f64,
     /// Grid intervals M of the nominal plan.
     pub nodes: usize,
     /// Finest grid the cold solve may refine to (0: twice `nodes`, at most [`MAX_INTERVALS`]).
@@ -153,6 +156,7 @@ impl Default for GuidanceConfig {
             earth_rotating: true,
             alpha_min_deg,
             alpha_max_deg,
+            max_bank_deg: 180.0,
             nodes: DEFAULT_INTERVALS,
             max_nodes: 0,
             rate_hz: 1.0,
@@ -387,6 +391,7 @@ impl GuidanceConfig {
                 });
             }
         }
+        check("constraints.max_bank_deg", self.max_bank_deg, 1e-3, 180.0)?;
         let (lo, hi) = alpha_envelope_deg();
         check("constraints.alpha_min_deg", self.alpha_min_deg, lo, hi)?;
         check("constraints.alpha_max_deg", self.alpha_max_deg, lo, hi)?;

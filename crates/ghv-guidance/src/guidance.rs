@@ -37,13 +37,24 @@ use ghv_core::ad::v3;
 use ghv_core::bvp::{BvpSettings, BvpStatus};
 use ghv_core::dynamics::{state_derivative, Control, Environment, Models};
 use ghv_core::frames;
+use ghv_core::ocp::control::clamp_roll;
 use ghv_core::ocp::{
     default_bvp_settings, solve_cold, warm_bvp_settings, Ascent, AscentWorkspace, ColdProblem,
     ColdStartSettings, ContinuationSettings, ControlSearch, ControlSolution, OcpSettings, Params,
-    Target, I_TF, NY,
+    Target, BANK_LIMIT_MIX_EPS, I_TF, NY,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::Error;
+
+/// `roll` within the bank limit `max_roll` (the nearest allowed roll, `clamp_roll`); as it is
+/// without a limit (pi), unwrapped.
+fn bank_limited(roll: f64, max_roll: f64) -> f64 {
+    if max_roll < core::f64::consts::PI {
+        clamp_roll(roll, max_roll).0
+    } else {
+        roll
+    }
+}
 
 /// Newton iteration cap of a re-plan's main attempt.
 pub const MAX_NEWTON_ITERATIONS: usize = 15;
@@ -504,10 +515,20 @@ impl Guidance {
             scales,
             omega: params.omega,
         };
+        // The bank limit as `ghv solve` applies it (a bank-limited plan may be relaxed:
+        // `Planner::solve`), none at 180 deg.
+        let max_roll = if cfg.max_bank_deg >= 180.0 {
+            core::f64::consts::PI
+        } else {
+            cfg.max_bank_deg / DEG
+        };
+        let limited = max_roll < core::f64::consts::PI;
         let settings = OcpSettings {
             alpha_min: params.alpha_min,
             alpha_max: params.alpha_max,
             control_search: ControlSearch::Local,
+            max_roll,
+            mix_eps: if limited { BANK_LIMIT_MIX_EPS } else { 0.0 },
             ..OcpSettings::for_models(&models.models())
         };
         let law = ThrottleLaw {
@@ -580,7 +601,15 @@ impl Guidance {
         match nominal {
             None => {
                 // As `ghv solve` does (`Planner::solve`): the same settings, the same path.
+                // With a bank limit: the limit on all along (the relaxed path of
+                // `Planner::solve`'s fallback); without, exactly `ghv solve`'s base.
+                let mut base = ColdProblem::new(self.models.models(), scales, *params, 1).base;
+                if self.settings.max_roll < core::f64::consts::PI {
+                    base.max_roll = self.settings.max_roll;
+                    base.mix_eps = self.settings.mix_eps;
+                }
                 let pb = ColdProblem {
+                    base,
                     m_max: self.cfg.max_intervals(),
                     settings: ColdStartSettings {
                         continuation: ContinuationSettings::default(),
@@ -1068,7 +1097,7 @@ impl Guidance {
             let a = self.plan().commands().at(t_s);
             let s = &self.settings;
             c.alpha_deg = a.alpha.clamp(s.alpha_min, s.alpha_max) * DEG;
-            c.bank_deg = a.roll * DEG;
+            c.bank_deg = bank_limited(a.roll, s.max_roll) * DEG;
         }
         c
     }
@@ -1125,6 +1154,8 @@ impl Guidance {
                 };
                 let s = &self.settings;
                 a.alpha = (a.alpha + dalpha).clamp(s.alpha_min, s.alpha_max);
+                // The plane correction may roll past the bank limit: clamped to it.
+                a.roll = bank_limited(a.roll, s.max_roll);
                 a
             }
         };

@@ -214,7 +214,8 @@ pub struct Constraints {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub alpha_max_deg: Option<f64>,
     /// Bank limit |bank| <= max_bank_deg about the air-relative velocity (deg; none by default;
-    /// 90: the vehicle flies upright). Honored by `ghv solve` (not yet by the guidance re-plans).
+    /// 90: the vehicle flies upright). Honored by `ghv solve` and by the guidance of `ghv
+    /// simulate` (its plans, re-plans and commands).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_bank_deg: Option<f64>,
 }
@@ -522,6 +523,7 @@ impl Scenario {
             earth_rotating: self.earth.rotating,
             alpha_min_deg: c.alpha_min_deg.unwrap_or(alpha_lo),
             alpha_max_deg: c.alpha_max_deg.unwrap_or(alpha_hi),
+            max_bank_deg: c.max_bank_deg.unwrap_or(180.0),
             nodes: self.solver.intervals(),
             max_nodes: self.solver.max_nodes.unwrap_or(0),
             rate_hz: g.rate_hz,
