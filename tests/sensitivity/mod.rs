@@ -520,14 +520,17 @@ fn all_extremals_55kft_reports_rolled_and_upright_and_returns_the_best() {
         w(d),
         w(u)
     );
-    // The best converged family is returned, and marked.
-    let best = list
+    // Exactly one family is marked best, the heaviest converged one (a tie within 1e-6 lb
+    // goes to the earlier family), and it is the solution returned.
+    let marked: Vec<_> = list.iter().filter(|e| e["best"] == true).collect();
+    assert_eq!(marked.len(), 1, "{list:?}");
+    let best = marked[0];
+    let top = list
         .iter()
         .filter(|e| e["converged"] == true && e["feasible"] == true)
-        .max_by(|a, b| w(a).total_cmp(&w(b)))
-        .unwrap();
-    assert_eq!(best["best"], true);
-    assert_eq!(list.iter().filter(|e| e["best"] == true).count(), 1);
+        .map(w)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(w(best) >= top - 1e-6, "{} vs {top}", w(best));
     assert_within!(
         j["final_weight_lb"].as_f64().unwrap(),
         w(best),

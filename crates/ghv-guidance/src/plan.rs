@@ -758,9 +758,8 @@ impl Planner {
     /// - where the default banks past [`UPRIGHT_BANK_DEG`] and the scenario's own limit allows
     ///   that: "upright", the scenario with |bank| <= 90 deg (a feasible point of the
     ///   scenario's problem, at least as light as its optimum), and "released from upright",
-    ///   that extremal continued back to the scenario's limit (the limit raised from 90 deg
-    ///   with the switches relaxed, then a pure solve), which may end on another rolled
-    ///   extremal than the default's.
+    ///   that extremal continued back to the scenario's limit ([`Planner::release_limit`]),
+    ///   which may end on another rolled extremal than the default's.
     ///
     /// The families are tried in that order; a failed one is reported (converged false, the
     /// reason in `start`). An error only when no family converged (the default's).
@@ -794,17 +793,18 @@ impl Planner {
                 ));
             }
         }
-        let best = found
-            .iter()
-            .enumerate()
-            .filter(|(_, (e, s))| e.feasible && s.is_some())
-            .max_by(|a, b| {
-                let w = |x: &(usize, &(Extremal, Option<Solution>))| {
-                    x.1 .0.final_weight_lb.unwrap_or(f64::NEG_INFINITY)
-                };
-                w(a).total_cmp(&w(b))
-            })
-            .map(|(k, _)| k);
+        // The heaviest; an earlier family wins a tie within 1e-6 lb (the same extremal
+        // reached again from another start).
+        let mut best: Option<(usize, f64)> = None;
+        for (k, (e, s)) in found.iter().enumerate() {
+            let Some(w) = e.final_weight_lb.filter(|_| e.feasible && s.is_some()) else {
+                continue;
+            };
+            if best.is_none_or(|(_, wb)| w > wb + 1e-6) {
+                best = Some((k, w));
+            }
+        }
+        let best = best.map(|(k, _)| k);
         let Some(k) = best else {
             return default;
         };
@@ -825,9 +825,10 @@ impl Planner {
 
     /// The family "released from upright" of [`Planner::solve_extremals`]: the upright
     /// solution `up` continued in the bank limit from [`UPRIGHT_BANK_DEG`] to the scenario's
-    /// (none: 180 deg), the switches relaxed along the way (`BANK_LIMIT_MIX_EPS`), then one
-    /// pure Newton solve (kept if it converges; else the relaxed solution is returned and its
-    /// start says so).
+    /// (none: 180 deg), the switches relaxed along the way (`BANK_LIMIT_MIX_EPS`); where that
+    /// continuation stalls, one relaxed Newton solve at the scenario's limit straight from `up`.
+    /// Then one pure Newton solve (kept if it converges; else the relaxed solution is returned
+    /// and its start says so).
     fn release_limit(&mut self, sc: &Scenario, up: &Solution) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
@@ -861,17 +862,38 @@ impl Planner {
                 }
             },
         )?;
-        if !c.converged() {
-            return Err(PlanError::NotConverged {
-                status: format!("{:?}", c.last.status),
-                iterations: c.newton_iterations,
-                link: "limit released".into(),
-                reached: c.reached,
-                reason: c.status.to_string(),
-            });
-        }
         let mut iterations = c.newton_iterations;
         let mut last = c.last;
+        let mut how = String::new();
+        if !c.converged() {
+            // The limit's continuation crossed a switch it could not follow: one Newton solve
+            // at the scenario's limit straight from the upright extremal (relaxed).
+            self.ws.load_on(&up.nodes, None, up.grid, m)?;
+            let b = OcpSettings {
+                max_roll,
+                mix_eps: BANK_LIMIT_MIX_EPS,
+                eps_roll,
+                ..base
+            };
+            let r = self
+                .ws
+                .solve(&goal.ascent(models, scales, &b)?, &self.continuation.newton)?;
+            iterations += r.iterations;
+            if !r.converged() {
+                return Err(PlanError::NotConverged {
+                    status: format!("{:?}", r.status),
+                    iterations,
+                    link: "limit released".into(),
+                    reached: c.reached,
+                    reason: format!("{}; the direct solve did not converge either", c.status),
+                });
+            }
+            last = r;
+            how = format!(
+                ", in one solve after the limit's continuation stalled at {:.0} deg",
+                (from + c.reached * (max_roll - from)) * DEG
+            );
+        }
         let saved: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
         let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();
         let pure = OcpSettings {
@@ -885,7 +907,7 @@ impl Planner {
         )?;
         iterations += p.iterations;
         let released = format!(
-            "released from the upright extremal ({:.0} -> {:.0} deg)",
+            "released from the upright extremal ({:.0} -> {:.0} deg{how})",
             UPRIGHT_BANK_DEG,
             max_roll * DEG
         );

@@ -305,11 +305,12 @@ def test_extremals_55kft_reports_the_families_and_returns_the_best():
     assert close(fam["upright"]["final_weight_lb"], upright.final_weight_lb)
     assert upright.final_weight_lb < rolled.final_weight_lb - 500.0
     assert fam["upright"]["max_bank_deg"] <= 90.0 + 1e-9
-    best = max(
-        (e for e in s.extremals if e["converged"] and e["feasible"]),
-        key=lambda e: e["final_weight_lb"],
-    )
-    assert best["best"] and sum(e["best"] for e in s.extremals) == 1
+    # Exactly one marked best, the heaviest (a tie within 1e-6 lb goes to the earlier family).
+    marked = [e for e in s.extremals if e["best"]]
+    assert len(marked) == 1, s.extremals
+    best = marked[0]
+    top = max(e["final_weight_lb"] for e in s.extremals if e["converged"] and e["feasible"])
+    assert best["final_weight_lb"] >= top - 1e-6
     assert close(s.final_weight_lb, best["final_weight_lb"])
     assert close(s.final_weight_lb, rolled.final_weight_lb)
     assert json.loads(s.to_json())["extremals"] == s.extremals
