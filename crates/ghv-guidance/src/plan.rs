@@ -11,7 +11,8 @@ use ghv_core::frames;
 use ghv_core::ocp::{
     check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
     AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
-    ContinuationSettings, FeasibilitySettings, Grid, Infeasibility, OcpSettings, Params, I_TF,
+    ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
+    Params, BANK_LIMIT_MIX_EPS, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -226,6 +227,11 @@ pub struct Solution {
     /// Derivatives of the final weight with respect to the scenario's inputs, from the
     /// solution's multipliers ([`Sensitivities`]).
     pub sensitivities: Sensitivities,
+    /// The extremal families solved by [`Planner::solve_extremals`] (`ghv solve
+    /// --all-extremals`), this solution the best of them; `None` (and absent from the JSON)
+    /// for a plain solve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub extremals: Option<Vec<Extremal>>,
     /// Histories over the nodes.
     pub histories: Histories,
     /// The solver's node vectors (nondimensional), for warm starts.
@@ -238,6 +244,67 @@ pub struct Solution {
     #[serde(skip)]
     pub grid: Grid,
 }
+
+/// One extremal family of a scenario as [`Planner::solve_extremals`] reports it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Extremal {
+    /// The family: "default" (the scenario's solve), "upright" (|bank| <= 90 deg imposed),
+    /// "released from upright" (the upright extremal continued back to the scenario's limit).
+    pub family: String,
+    /// The solve converged.
+    pub converged: bool,
+    /// Final weight (lb), when converged.
+    pub final_weight_lb: Option<f64>,
+    /// Final time (s), when converged.
+    pub final_time_s: Option<f64>,
+    /// Largest |bank| over the nodes (deg), when converged.
+    pub max_bank_deg: Option<f64>,
+    /// How it was solved (the `start` of its solution), or why it failed.
+    pub start: String,
+    /// Newton iterations it took (0 when it failed before any were counted).
+    pub newton_iterations: usize,
+    /// A solution of the scenario's own problem (its bank limit at most as tight as the
+    /// scenario's): a candidate for the best. "upright" is one only when the scenario's limit
+    /// is 90 deg or looser, which is always the case when it is tried.
+    pub feasible: bool,
+    /// This family's solution is the one returned.
+    pub best: bool,
+}
+
+impl Extremal {
+    fn of(family: &str, r: &Result<Solution, PlanError>) -> Self {
+        match r {
+            Ok(s) => Extremal {
+                family: family.into(),
+                converged: true,
+                final_weight_lb: Some(s.final_weight_lb),
+                final_time_s: Some(s.final_time_s),
+                max_bank_deg: Some(s.max_bank_deg),
+                start: s.start.clone(),
+                newton_iterations: s.newton_iterations,
+                feasible: true,
+                best: false,
+            },
+            Err(e) => Extremal {
+                family: family.into(),
+                converged: false,
+                final_weight_lb: None,
+                final_time_s: None,
+                max_bank_deg: None,
+                start: e.to_string(),
+                newton_iterations: match e {
+                    PlanError::NotConverged { iterations, .. } => *iterations,
+                    _ => 0,
+                },
+                feasible: false,
+                best: false,
+            },
+        }
+    }
+}
+
+/// The bank limit of the upright family (deg).
+pub const UPRIGHT_BANK_DEG: f64 = 90.0;
 
 /// Derivatives of the final weight (lb) of the optimum with respect to the scenario's inputs
 /// in interface units, from the solution's multipliers (`ghv_core::ocp::sensitivity`): the
@@ -488,6 +555,17 @@ fn sensitivities(
     })
 }
 
+/// What a solve path hands to [`Planner::finish`].
+struct Done {
+    last: BvpReport,
+    iterations: usize,
+    steps: usize,
+    start: String,
+    elapsed_ms: f64,
+    max_roll: f64,
+    mix_eps: f64,
+}
+
 /// Owns the models and the workspace; reuse it for many solves.
 pub struct Planner {
     ws: Box<AscentWorkspace<CAP>>,
@@ -525,24 +603,23 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
-        // The scenario's `[model]` factors on the planner's models (the truth's path too):
-        // they multiply the planner's own, so a planner built for a perturbed model keeps it.
-        let own = self.models.factors();
-        let factors = crate::models::ModelFactors {
-            density_factor: own.density_factor * sc.model.density_factor,
-            thrust_factor: own.thrust_factor * sc.model.thrust_factor,
-            cl0_factor: own.cl0_factor * sc.model.cl0_factor,
-        };
-        let set = self
-            .models
-            .with_factors(&factors, &MODEL_KEYS)
-            .map_err(crate::ScenarioError::from)?;
+        // The scenario's `[model]` factors on the planner's models (the truth's path too).
+        let set = self.planning_models(sc)?;
         let base = OcpSettings::for_models(&set.models());
         // The bank limit: a warm start solves with it directly (its previous solution is
         // expected to have it); a cold solve finds the unconstrained optimum first and then
         // continues the limit onto it (below).
         let max_roll = sc.constraints.max_roll()?;
-        let warm_base = OcpSettings { max_roll, ..base };
+        let limited = max_roll < core::f64::consts::PI;
+        // A bank-limited solve may end relaxed (`relaxed_bank_limit`); a warm start from it
+        // keeps the same smoothing.
+        let warm_mix = if limited { BANK_LIMIT_MIX_EPS } else { 0.0 };
+        let warm_base = OcpSettings {
+            max_roll,
+            mix_eps: warm_mix,
+            ..base
+        };
+        let mut mix_eps = warm_mix;
         // Necessary conditions first (milliseconds): a target no solution can reach is refused
         // with the condition and its margin instead of a failed continuation.
         let reach = check_reachable(
@@ -606,7 +683,8 @@ impl Planner {
                 let (r, start) = self.cold(&set, scales, &base, &goal, sc)?;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
                 let mut start = start;
-                if max_roll < core::f64::consts::PI {
+                mix_eps = 0.0;
+                if limited {
                     match self.bank_limit(&set, &goal, scales, &base, max_roll) {
                         Ok(c) => {
                             its += c.newton_iterations;
@@ -614,14 +692,13 @@ impl Planner {
                             last = c.last;
                         }
                         Err(PlanError::NotConverged { .. }) => {
-                            // The continuation in the limit crossed a control switch it could
-                            // not follow: solve cold with the limit on all along (the stored
-                            // solution's path keeps it from where it first binds).
-                            let (r2, s2) = self.cold(&set, scales, &warm_base, &goal, sc)?;
+                            let (r2, s2, mix) =
+                                self.relaxed_bank_limit(&set, scales, &base, max_roll, &goal, sc)?;
                             its += r2.newton_iterations;
                             steps += r2.steps;
                             last = r2.last;
-                            start = format!("{s2}, bank limit on all along");
+                            start = s2;
+                            mix_eps = mix;
                         }
                         Err(e) => return Err(e),
                     }
@@ -630,8 +707,29 @@ impl Planner {
             }
         };
         let elapsed = t0.elapsed().as_secs_f64() * 1e3;
+        let done = Done {
+            last,
+            iterations,
+            steps,
+            start,
+            elapsed_ms: elapsed,
+            max_roll,
+            mix_eps,
+        };
+        self.finish(&set, sc, &goal, scales, done)
+    }
+
+    /// The solution in the workspace summarized, with its sensitivities and the solve's figures.
+    fn finish(
+        &mut self,
+        set: &ModelSet,
+        sc: &Scenario,
+        goal: &Params,
+        scales: Scales,
+        done: Done,
+    ) -> Result<Solution, PlanError> {
         let m = self.ws.m;
-        let mut sol = self.summarize(&set, sc, &goal, scales, m, &last, max_roll)?;
+        let mut sol = self.summarize(set, sc, goal, scales, m, &done.last, done.max_roll)?;
         let env = Environment {
             scales,
             omega: goal.omega,
@@ -639,17 +737,220 @@ impl Planner {
         let settings = OcpSettings {
             alpha_min: goal.alpha_min,
             alpha_max: goal.alpha_max,
-            eps_roll: goal_eps_roll(&goal),
-            max_roll,
+            eps_roll: goal_eps_roll(goal),
+            max_roll: done.max_roll,
+            mix_eps: done.mix_eps,
             ..OcpSettings::for_models(&set.models())
         };
         sol.sensitivities =
-            sensitivities(&mut self.ws, &set, sc, &goal, &env, &settings, &sol.nodes)?;
-        sol.newton_iterations = iterations;
-        sol.continuation_steps = steps;
-        sol.start = start;
-        sol.solve_time_ms = elapsed;
+            sensitivities(&mut self.ws, set, sc, goal, &env, &settings, &sol.nodes)?;
+        sol.newton_iterations = done.iterations;
+        sol.continuation_steps = done.steps;
+        sol.start = done.start;
+        sol.solve_time_ms = done.elapsed_ms;
         Ok(sol)
+    }
+
+    /// The scenario's extremal families, each solved from its own start, all reported
+    /// ([`Solution::extremals`]) and the best (heaviest final weight among the converged
+    /// solutions of the scenario's own problem) returned (`ghv solve --all-extremals`):
+    /// - "default": the scenario solved as [`Planner::solve`] does (cold);
+    /// - where the default banks past [`UPRIGHT_BANK_DEG`] and the scenario's own limit allows
+    ///   that: "upright", the scenario with |bank| <= 90 deg (a feasible point of the
+    ///   scenario's problem, at least as light as its optimum), and "released from upright",
+    ///   that extremal continued back to the scenario's limit ([`Planner::release_limit`]),
+    ///   which may end on another rolled extremal than the default's.
+    ///
+    /// The families are tried in that order; a failed one is reported (converged false, the
+    /// reason in `start`). An error only when no family converged (the default's).
+    pub fn solve_extremals(&mut self, sc: &Scenario) -> Result<Solution, PlanError> {
+        let t0 = std::time::Instant::now();
+        let default = self.solve(sc, None);
+        if let Err(PlanError::Scenario(_) | PlanError::Infeasible(_)) = default {
+            return default;
+        }
+        let mut found: Vec<(Extremal, Option<Solution>)> = vec![(
+            Extremal::of("default", &default),
+            default.as_ref().ok().cloned(),
+        )];
+        let own_roll = sc.constraints.max_roll()?;
+        let rolls_past = default
+            .as_ref()
+            .map_or(true, |s| s.max_bank_deg > UPRIGHT_BANK_DEG + 1e-9);
+        if rolls_past && own_roll > UPRIGHT_BANK_DEG / DEG {
+            let mut up_sc = sc.clone();
+            up_sc.constraints.max_bank_deg = Some(UPRIGHT_BANK_DEG);
+            let upright = self.solve(&up_sc, None);
+            found.push((
+                Extremal::of("upright", &upright),
+                upright.as_ref().ok().cloned(),
+            ));
+            if let Ok(up) = &upright {
+                let released = self.release_limit(sc, up);
+                found.push((
+                    Extremal::of("released from upright", &released),
+                    released.ok(),
+                ));
+            }
+        }
+        // The heaviest; an earlier family wins a tie within 1e-6 lb (the same extremal
+        // reached again from another start).
+        let mut best: Option<(usize, f64)> = None;
+        for (k, (e, s)) in found.iter().enumerate() {
+            let Some(w) = e.final_weight_lb.filter(|_| e.feasible && s.is_some()) else {
+                continue;
+            };
+            if best.is_none_or(|(_, wb)| w > wb + 1e-6) {
+                best = Some((k, w));
+            }
+        }
+        let best = best.map(|(k, _)| k);
+        let Some(k) = best else {
+            return default;
+        };
+        found[k].0.best = true;
+        let list: Vec<Extremal> = found.iter().map(|(e, _)| e.clone()).collect();
+        let mut sol = found
+            .swap_remove(k)
+            .1
+            .ok_or(PlanError::Model(ghv_core::Error::Invalid {
+                what: "the best extremal has no solution",
+            }))?;
+        sol.start = format!("{} [extremal family \"{}\"]", sol.start, list[k].family);
+        sol.newton_iterations = list.iter().map(|e| e.newton_iterations).sum();
+        sol.solve_time_ms = t0.elapsed().as_secs_f64() * 1e3;
+        sol.extremals = Some(list);
+        Ok(sol)
+    }
+
+    /// The family "released from upright" of [`Planner::solve_extremals`]: the upright
+    /// solution `up` continued in the bank limit from [`UPRIGHT_BANK_DEG`] to the scenario's
+    /// (none: 180 deg), the switches relaxed along the way (`BANK_LIMIT_MIX_EPS`); where that
+    /// continuation stalls, one relaxed Newton solve at the scenario's limit straight from `up`.
+    /// Then one pure Newton solve (kept if it converges; else the relaxed solution is returned
+    /// and its start says so).
+    fn release_limit(&mut self, sc: &Scenario, up: &Solution) -> Result<Solution, PlanError> {
+        let t0 = std::time::Instant::now();
+        let (goal, scales) = scenario_params(sc)?;
+        let set = self.planning_models(sc)?;
+        let models = set.models();
+        let base = OcpSettings::for_models(&models);
+        let max_roll = sc.constraints.max_roll()?;
+        let from = UPRIGHT_BANK_DEG / DEG;
+        let eps_roll = goal_eps_roll(&goal);
+        let m = up.nodes.len().saturating_sub(1);
+        self.ws.grid = up.grid;
+        self.ws.load_on(&up.nodes, None, up.grid, m)?;
+        let verbose = self.verbose;
+        let c = self.ws.continuation(
+            |s| {
+                let b = OcpSettings {
+                    max_roll: from + s * (max_roll - from),
+                    mix_eps: BANK_LIMIT_MIX_EPS,
+                    eps_roll,
+                    ..base
+                };
+                goal.ascent(models, scales, &b)
+            },
+            &self.continuation,
+            |s, r, _| {
+                if verbose {
+                    eprintln!(
+                        "  {:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                        "limit released", r.status, r.iterations, r.residual
+                    );
+                }
+            },
+        )?;
+        let mut iterations = c.newton_iterations;
+        let mut last = c.last;
+        let mut how = String::new();
+        if !c.converged() {
+            // The limit's continuation crossed a switch it could not follow: one Newton solve
+            // at the scenario's limit straight from the upright extremal (relaxed).
+            self.ws.load_on(&up.nodes, None, up.grid, m)?;
+            let b = OcpSettings {
+                max_roll,
+                mix_eps: BANK_LIMIT_MIX_EPS,
+                eps_roll,
+                ..base
+            };
+            let r = self
+                .ws
+                .solve(&goal.ascent(models, scales, &b)?, &self.continuation.newton)?;
+            iterations += r.iterations;
+            if !r.converged() {
+                return Err(PlanError::NotConverged {
+                    status: format!("{:?}", r.status),
+                    iterations,
+                    link: "limit released".into(),
+                    reached: c.reached,
+                    reason: format!("{}; the direct solve did not converge either", c.status),
+                });
+            }
+            last = r;
+            how = format!(
+                ", in one solve after the limit's continuation stalled at {:.0} deg",
+                (from + c.reached * (max_roll - from)) * DEG
+            );
+        }
+        let saved: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
+        let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();
+        let pure = OcpSettings {
+            max_roll,
+            eps_roll,
+            ..base
+        };
+        let p = self.ws.solve(
+            &goal.ascent(models, scales, &pure)?,
+            &self.continuation.newton,
+        )?;
+        iterations += p.iterations;
+        let released = format!(
+            "released from the upright extremal ({:.0} -> {:.0} deg{how})",
+            UPRIGHT_BANK_DEG,
+            max_roll * DEG
+        );
+        let (start, mix_eps) = if p.converged() {
+            last = p;
+            (released, 0.0)
+        } else {
+            self.ws.nodes[..=m].copy_from_slice(&saved);
+            self.ws.controls[..=m].copy_from_slice(&controls);
+            self.ws.reference[..=m].copy_from_slice(&controls);
+            let mixed = controls[..m].iter().filter(|c| c.mix > 1e-6).count();
+            (
+                format!(
+                    "{released}, switches relaxed at {mixed} midpoints (mix_eps {BANK_LIMIT_MIX_EPS:e})"
+                ),
+                BANK_LIMIT_MIX_EPS,
+            )
+        };
+        let done = Done {
+            last,
+            iterations,
+            steps: c.steps,
+            start,
+            elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+            max_roll,
+            mix_eps,
+        };
+        self.finish(&set, sc, &goal, scales, done)
+    }
+
+    /// The planner's models with the scenario's `[model]` factors applied (they multiply the
+    /// planner's own, so a planner built for a perturbed model keeps it).
+    fn planning_models(&self, sc: &Scenario) -> Result<ModelSet, PlanError> {
+        let own = self.models.factors();
+        let factors = crate::models::ModelFactors {
+            density_factor: own.density_factor * sc.model.density_factor,
+            thrust_factor: own.thrust_factor * sc.model.thrust_factor,
+            cl0_factor: own.cl0_factor * sc.model.cl0_factor,
+        };
+        Ok(self
+            .models
+            .with_factors(&factors, &MODEL_KEYS)
+            .map_err(crate::ScenarioError::from)?)
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
@@ -708,6 +1009,60 @@ impl Planner {
             ),
         };
         Ok((r, start))
+    }
+
+    /// The bank-limited optimum where the limit's continuation from the unconstrained one
+    /// stalls (a switch of the clamped control it cannot follow, e.g. the 55,000 ft start of
+    /// Table 7.1 upright): a cold solve with the limit on all along and the switches relaxed
+    /// (`OcpSettings::mix_eps` = [`BANK_LIMIT_MIX_EPS`]: at a midpoint where the two best
+    /// maxima of H nearly tie, their convex combination, so the clamped roll's jumps between
+    /// the ends of the limit and between the roll branches are continuous in the unknowns).
+    /// Then one Newton solve without the smoothing from there: kept if it converges, else the
+    /// relaxed solution stays. The report, the start string and the smoothing kept.
+    fn relaxed_bank_limit(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        base: &OcpSettings,
+        max_roll: f64,
+        goal: &Params,
+        sc: &Scenario,
+    ) -> Result<(ColdStartReport, String, f64), PlanError> {
+        let relaxed = OcpSettings {
+            max_roll,
+            mix_eps: BANK_LIMIT_MIX_EPS,
+            ..*base
+        };
+        let (mut r, s) = self.cold(set, scales, &relaxed, goal, sc)?;
+        let m = self.ws.m;
+        let nodes: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
+        let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();
+        let reference: Vec<ControlSolution> = self.ws.reference[..=m].to_vec();
+        let pure = OcpSettings {
+            mix_eps: 0.0,
+            eps_roll: goal_eps_roll(goal),
+            ..relaxed
+        };
+        let p = self.ws.solve(
+            &goal.ascent(set.models(), scales, &pure)?,
+            &self.continuation.newton,
+        )?;
+        r.newton_iterations += p.iterations;
+        if p.converged() {
+            r.last = p;
+            return Ok((r, format!("{s}, bank limit on all along"), 0.0));
+        }
+        self.ws.nodes[..=m].copy_from_slice(&nodes);
+        self.ws.controls[..=m].copy_from_slice(&controls);
+        self.ws.reference[..=m].copy_from_slice(&reference);
+        let mixed = controls[..m].iter().filter(|c| c.mix > 1e-6).count();
+        Ok((
+            r,
+            format!(
+                "{s}, bank limit on all along, switches relaxed at {mixed} midpoints (mix_eps {BANK_LIMIT_MIX_EPS:e})"
+            ),
+            BANK_LIMIT_MIX_EPS,
+        ))
     }
 
     /// Continues the bank limit |roll| <= pi + s (max_roll - pi), s from 0 to 1, from the
@@ -909,6 +1264,7 @@ impl Planner {
             intervals: m,
             max_abs_dh_dalpha: max_dh,
             sensitivities: Sensitivities::default(),
+            extremals: None,
             histories: h,
             nodes,
             params: Some(*goal),
