@@ -118,17 +118,16 @@ fn faults_keep_the_last_good_plan_and_report_their_cost() {
         if e.guidance != "cycle iteration budget spent" {
             bad.push(format!("{label}: guidance said {:?}", e.guidance));
         }
-        let spent = r
-            .cycles
-            .iter()
-            .filter(|c| c.time_s >= at - 1e-9 && c.time_s < at + f64::from(cycles) - 1e-9)
-            .filter(|c| c.iterations == 0 && !c.status.converged())
-            .count();
         // The cut cycles before the open-loop tail re-plan (and fail); the tail's do not.
-        let due = r
+        let cut: Vec<_> = r
             .cycles
             .iter()
             .filter(|c| c.time_s >= at - 1e-9 && c.time_s < at + f64::from(cycles) - 1e-9)
+            .collect();
+        let due = cut.len();
+        let spent = cut
+            .iter()
+            .filter(|c| c.iterations == 0 && !c.status.converged())
             .count();
         if spent != due || due == 0 || r.replan_failures < spent {
             bad.push(format!("{label}: {spent} of {due} cut cycles failed"));

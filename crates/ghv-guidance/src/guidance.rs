@@ -548,6 +548,9 @@ pub struct Guidance {
     tail: TailMode,
     next_cycle: u64,
     last_nav: NavState,
+    /// A navigation state has been accepted (`last_nav` is a measurement, not the plan's
+    /// initial state).
+    nav_seen: bool,
     last_cmd: Command,
     last_phi: f64,
     /// Inertial speed rate (ft/s^2) between the last two accepted navigation states and their
@@ -626,6 +629,7 @@ impl Guidance {
             addr_of_mut!((*p).tail).write(cfg.tail);
             addr_of_mut!((*p).next_cycle).write(0);
             addr_of_mut!((*p).last_nav).write(NavState::default());
+            addr_of_mut!((*p).nav_seen).write(false);
             addr_of_mut!((*p).last_cmd).write(Command::default());
             addr_of_mut!((*p).last_phi).write(ThrottleCommand::full(max_throttle).phi);
             addr_of_mut!((*p).measured_rate).write((f64::NAN, 0.0));
@@ -837,19 +841,24 @@ impl Guidance {
         if dt < 0.0 {
             return Err(NavFault::TimeBackwards);
         }
+        // Jumps are between navigation states: the first one is compared with nothing (the
+        // plan's initial state is not a measurement; the vehicle may start off it).
         let dr: [f64; 3] = core::array::from_fn(|i| {
             nav.r_eci_ft[i] - (last.r_eci_ft[i] + last.v_eci_ft_s[i] * dt)
         });
         let dv: [f64; 3] = core::array::from_fn(|i| nav.v_eci_ft_s[i] - last.v_eci_ft_s[i]);
         let a = NAV_MAX_ACCEL_FT_S2;
-        if v3::norm(&dr) > NAV_JUMP_FT + 0.5 * a * dt * dt || v3::norm(&dv) > NAV_JUMP_FT_S + a * dt
+        if self.nav_seen
+            && (v3::norm(&dr) > NAV_JUMP_FT + 0.5 * a * dt * dt
+                || v3::norm(&dv) > NAV_JUMP_FT_S + a * dt)
         {
             return Err(NavFault::Jump);
         }
-        if dt >= SPEED_RATE_MIN_DT_S {
+        if self.nav_seen && dt >= SPEED_RATE_MIN_DT_S {
             self.measured_rate = ((speed - v3::norm(&last.v_eci_ft_s)) / dt, dt);
         }
         self.last_nav = *nav;
+        self.nav_seen = true;
         let s = self.scales();
         Ok([
             s.length(nav.r_eci_ft[0]),

@@ -10,7 +10,7 @@ use ghv_core::bvp::BvpSettings;
 use ghv_core::vehicle::{Aerodynamics, Engine, GhameAero, GhameEngine};
 use ghv_core::wind::{Wind, WindTable};
 use ghv_guidance::campaign::{CampaignSpec, SplitMix64};
-use ghv_guidance::guidance::{Command, CycleOutcome, Guidance, NavState};
+use ghv_guidance::guidance::{Command, CycleOutcome, Guidance, NavFault, NavState};
 use ghv_guidance::models::ModelSet;
 use ghv_guidance::truth::TruthSim;
 use ghv_guidance::{GuidanceConfig, Scenario, TruthConfig};
@@ -232,17 +232,12 @@ fn finite(c: &Command) -> bool {
 
 /// A coarse guidance (M = 30) and its initial navigation state.
 fn guidance() -> (Box<Guidance>, NavState) {
-    let cfg = GuidanceConfig {
-        nodes: 30,
-        max_nodes: 60,
-        ..GuidanceConfig::default()
-    };
-    let g = Guidance::new_boxed(&cfg, ModelSet::default(), None).expect("nominal plan");
-    let truth = TruthSim::new(&cfg, &TruthConfig::default(), WindTable::default()).unwrap();
-    (g, truth.nav())
+    let f = Flight::new();
+    let nav = f.truth.nav();
+    (f.g, nav)
 }
 
-/// A closed-loop flight of the soak: the guidance (M = 30) and the truth it flies.
+/// A closed-loop flight (the soak's): a coarse guidance (M = 30) and the truth it flies.
 struct Flight {
     g: Box<Guidance>,
     truth: TruthSim,
@@ -429,4 +424,35 @@ fn soak_a_million_random_inputs() {
          no NaN",
         start.elapsed().as_secs_f64()
     );
+}
+
+/// Jumps are between navigation states: the first state is compared with nothing, so a vehicle
+/// starting 5,000 ft and 400 ft/s off the plan is accepted (beyond the jump test's 3,000 ft and
+/// 300 ft/s), and the next state jumping back as far is refused.
+#[test]
+fn first_navigation_state_may_start_off_the_plan() {
+    let (mut g, base) = guidance();
+    let (r, v) = (
+        base.r_eci_ft.iter().map(|x| x * x).sum::<f64>().sqrt(),
+        base.v_eci_ft_s.iter().map(|x| x * x).sum::<f64>().sqrt(),
+    );
+    let off = NavState {
+        r_eci_ft: base.r_eci_ft.map(|x| x * (1.0 + 5_000.0 / r)),
+        v_eci_ft_s: base.v_eci_ft_s.map(|x| x * (1.0 + 400.0 / v)),
+        ..base
+    };
+    let info = g.replan(&off);
+    assert!(
+        !matches!(info.outcome, CycleOutcome::Nav(_)),
+        "{:?}",
+        info.outcome
+    );
+    assert_eq!(g.command(&off).1, None);
+    let back = NavState {
+        t_s: base.t_s + 0.02,
+        ..base
+    };
+    let (cmd, fault) = g.command(&back);
+    assert_eq!(fault, Some(NavFault::Jump));
+    assert!(finite(&cmd));
 }
