@@ -853,14 +853,7 @@ impl Planner {
                 goal.ascent(models, scales, &b)
             },
             &self.continuation,
-            |s, r, _| {
-                if verbose {
-                    eprintln!(
-                        "  {:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                        "limit released", r.status, r.iterations, r.residual
-                    );
-                }
-            },
+            step_log(verbose, "limit released"),
         )?;
         let mut iterations = c.newton_iterations;
         let mut last = c.last;
@@ -1107,14 +1100,7 @@ impl Planner {
                 goal.ascent(models, scales, &b)
             },
             &self.continuation,
-            |s, r, _| {
-                if verbose {
-                    eprintln!(
-                        "  {:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                        "bank limit", r.status, r.iterations, r.residual
-                    );
-                }
-            },
+            step_log(verbose, "bank limit"),
         )?;
         if !rep.converged() {
             return Err(PlanError::NotConverged {
@@ -1312,4 +1298,19 @@ pub fn regenerate_seed_source() -> Result<String, PlanError> {
     }
     out.push_str("];\n");
     Ok(out)
+}
+
+/// The verbose log of one continuation step (`label` names the continuation).
+fn step_log(
+    verbose: bool,
+    label: &'static str,
+) -> impl FnMut(f64, &ghv_core::bvp::BvpReport, &[ghv_core::ocp::Node]) {
+    move |s, r, _| {
+        if verbose {
+            eprintln!(
+                "  {label:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
+                r.status, r.iterations, r.residual
+            );
+        }
+    }
 }
