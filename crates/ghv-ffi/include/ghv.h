@@ -54,7 +54,7 @@ typedef enum ghv_outcome {
   GHV_OUTCOME_NOT_DUE = 0,
   // A new plan from the main attempt.
   GHV_OUTCOME_CONVERGED_MAIN = 1,
-  // A new plan from the retry (global search, or free final time in the held phase).
+  // A new plan from the retry (global search, switches relaxed, free final time).
   GHV_OUTCOME_CONVERGED_RETRY = 2,
   // A new plan from the continuation attempt.
   GHV_OUTCOME_CONVERGED_CONTINUATION = 3,
@@ -143,6 +143,9 @@ typedef struct ghv_config {
   // 1: real-time iterations (one Newton step per cycle, the full re-solve when the
   // convergence monitor refuses it); 0 (default): full re-solves.
   int32_t real_time_iterations;
+  // Bank limit |bank| <= value about the air-relative velocity (deg; 180, the default: none;
+  // 90: upright), `[constraints] max_bank_deg`.
+  double max_bank_deg;
 } ghv_config;
 
 // The truth models of `ghv_sim` (the dispersions of `ghv simulate`'s `[truth]`), no wind.

@@ -62,7 +62,7 @@ pub enum ghv_outcome {
     GHV_OUTCOME_NOT_DUE = 0,
     /// A new plan from the main attempt.
     GHV_OUTCOME_CONVERGED_MAIN = 1,
-    /// A new plan from the retry (global search, or free final time in the held phase).
+    /// A new plan from the retry (global search, switches relaxed, free final time).
     GHV_OUTCOME_CONVERGED_RETRY = 2,
     /// A new plan from the continuation attempt.
     GHV_OUTCOME_CONVERGED_CONTINUATION = 3,
@@ -149,6 +149,9 @@ pub struct ghv_config {
     /// 1: real-time iterations (one Newton step per cycle, the full re-solve when the
     /// convergence monitor refuses it); 0 (default): full re-solves.
     pub real_time_iterations: i32,
+    /// Bank limit |bank| <= value about the air-relative velocity (deg; 180, the default: none;
+    /// 90: upright), `[constraints] max_bank_deg`.
+    pub max_bank_deg: f64,
 }
 
 /// The truth models of `ghv_sim` (the dispersions of `ghv simulate`'s `[truth]`), no wind.
@@ -299,6 +302,7 @@ impl From<&GuidanceConfig> for ghv_config {
                 TailMode::Time => ghv_tail::GHV_TAIL_TIME as i32,
             },
             real_time_iterations: c.real_time_iterations as i32,
+            max_bank_deg: c.max_bank_deg,
         }
     }
 }
@@ -336,8 +340,7 @@ impl ghv_config {
             earth_rotating: flag(self.earth_rotating)?,
             alpha_min_deg: self.alpha_min_deg,
             alpha_max_deg: self.alpha_max_deg,
-            // No bank limit through the C ABI (its config struct has no field for it).
-            max_bank_deg: 180.0,
+            max_bank_deg: self.max_bank_deg,
             nodes: self.nodes as usize,
             max_nodes: self.max_nodes as usize,
             rate_hz: self.rate_hz,

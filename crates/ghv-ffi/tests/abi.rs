@@ -260,3 +260,86 @@ fn closed_loop_through_the_abi_allocates_nothing_and_matches_ghv_simulate() {
     );
     assert!(sim.targets_met);
 }
+
+/// `max_bank_deg` through the C config: refused outside (0, 180], and a 30 deg limit on the
+/// nominal case (whose optimum banks to 54 deg) flies closed loop with every command within
+/// it, ending as `ghv simulate` with `[constraints] max_bank_deg = 30` (the Rust driver, its
+/// own configuration path) to 1e-9.
+#[test]
+#[ignore = "a bank-limited cold plan and two flights (~40 s in release)"]
+fn bank_limit_through_the_abi_matches_ghv_simulate() {
+    let (cfg, truth) = defaults();
+    assert_eq!(cfg.max_bank_deg, 180.0, "the default is no limit");
+    let gmem = Mem::new(ghv_guidance_size(), ghv_guidance_align());
+    let smem = Mem::new(ghv_sim_size(), ghv_sim_align());
+    let mut g: *mut ghv_guidance = null_mut();
+    let mut s: *mut ghv_sim = null_mut();
+    let mut nav = zero_nav();
+    for bad in [0.0, -30.0, 180.5, f64::NAN] {
+        let c = ghv_config {
+            max_bank_deg: bad,
+            ..cfg
+        };
+        // SAFETY: valid memory and pointers.
+        let st = unsafe { ghv_guidance_init(gmem.at(0), ghv_guidance_size(), &c, &mut g) };
+        assert_eq!(st, GHV_ERR_CONFIG, "max_bank_deg {bad}");
+    }
+    let limited = ghv_config {
+        max_bank_deg: 30.0,
+        ..cfg
+    };
+    let mut max_bank = 0.0f64;
+    // SAFETY: valid memory and pointers throughout.
+    unsafe {
+        assert_eq!(
+            ghv_sim_init(
+                smem.at(0),
+                ghv_sim_size(),
+                &limited,
+                &truth,
+                &mut s,
+                &mut nav
+            ),
+            GHV_OK
+        );
+        assert_eq!(
+            ghv_guidance_init(gmem.at(0), ghv_guidance_size(), &limited, &mut g),
+            GHV_OK
+        );
+        let mut info = MaybeUninit::<ghv_cycle_info>::uninit();
+        let mut cmd = zero_cmd();
+        let mut done = 0;
+        let mut steps = 0usize;
+        while done == 0 && steps < 100_000 {
+            assert_eq!(ghv_guidance_replan(g, &nav, info.as_mut_ptr()), GHV_OK);
+            let i = info.assume_init();
+            assert_eq!(ghv_guidance_command(g, &nav, &mut cmd), GHV_OK);
+            max_bank = max_bank.max(cmd.bank_deg.abs());
+            assert_eq!(
+                ghv_sim_set_time_limit(s, i.plan_final_time_s + GHV_MAX_OVERRUN_S),
+                GHV_OK
+            );
+            assert_eq!(ghv_sim_step(s, &cmd, &mut nav, &mut done), GHV_OK);
+            steps += 1;
+        }
+    }
+    eprintln!(
+        "[ffi] bank <= 30 deg: t {:.6} s, W {:.6} lb, max |bank| {max_bank:.6} deg",
+        nav.t_s, nav.weight_lb
+    );
+    assert!(max_bank <= 30.0 + 1e-9, "max |bank| {max_bank}");
+    let mut sc = ::ghv_guidance::Scenario::default();
+    sc.constraints.max_bank_deg = Some(30.0);
+    let sim = ::ghv_guidance::sim::simulate(&sc, &::ghv_guidance::sim::SimOptions::default())
+        .expect("ghv simulate");
+    let rel = |a: f64, b: f64| ((a - b) / b).abs();
+    assert!(
+        rel(nav.weight_lb, sim.final_weight_lb) <= 1e-9 && rel(nav.t_s, sim.final_time_s) <= 1e-9,
+        "C {} lb at {} s vs ghv simulate {} lb at {} s",
+        nav.weight_lb,
+        nav.t_s,
+        sim.final_weight_lb,
+        sim.final_time_s
+    );
+    assert!(sim.targets_met);
+}

@@ -213,8 +213,8 @@ pub struct CycleRecord {
     pub status: CycleOutcome,
     /// Newton iterations (over all attempts).
     pub iterations: usize,
-    /// Which attempt converged (1: the main one; 2: the retry: global search in the free phase,
-    /// free final time in the held phase; 3: the continuation); 0 when all failed.
+    /// Which attempt converged (1: the main one; 2: the retry: global search, switches relaxed,
+    /// free final time; 3: the continuation); 0 when all failed.
     pub attempt: usize,
     /// `max |E|` of the accepted (or the last failed) solve.
     pub residual: f64,
