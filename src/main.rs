@@ -185,7 +185,9 @@ fn options_help(c: Cmd) -> &'static str {
             "  -v, --verbose   print each continuation step of a cold solve on stderr\n",
             "  --all-extremals solve each extremal family of the scenario from its own start (the\n",
             "                  default; where it banks past 90 deg, upright (|bank| <= 90) and that one\n",
-            "                  released back to the scenario's limit), report them all (JSON:\n",
+            "                  released back to the scenario's limit; for targets from 180,000 ft,\n",
+            "                  dive-first and climb-first: seeded 3 deg below / above the initial\n",
+            "                  flight path and continued back), report them all (JSON:\n",
             "                  \"extremals\") and return the best (heaviest final weight)\n",
             "  -h, --help      print this help\n",
         ),
@@ -793,8 +795,11 @@ fn print_summary(sc: &Scenario, s: &Solution) {
             let mark = if e.best { "*" } else { " " };
             match (e.final_weight_lb, e.final_time_s, e.max_bank_deg) {
                 (Some(w), Some(t), Some(b)) => println!(
-                    "  {mark} {:<24} {w:>11.1} lb  {t:>7.2} s  max bank {b:>6.1} deg  {} its  {}",
-                    e.family, e.newton_iterations, e.start
+                    "  {mark} {:<24} {w:>11.1} lb  {t:>7.2} s  max bank {b:>6.1} deg  dive {:>6.0} ft  {} its  {}",
+                    e.family,
+                    e.dive_ft.unwrap_or(0.0),
+                    e.newton_iterations,
+                    e.start
                 ),
                 _ => println!("  {mark} {:<24} not converged: {}", e.family, e.start),
             }

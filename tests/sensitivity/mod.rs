@@ -553,6 +553,92 @@ fn all_extremals_55kft_reports_rolled_and_upright_and_returns_the_best() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `ghv solve --all-extremals` on a scenario file; the JSON and its extremal list.
+fn all_extremals(tag: &str, toml: &str) -> (serde_json::Value, Vec<serde_json::Value>) {
+    let dir = std::env::temp_dir().join(format!("ghv-ext-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("s.toml");
+    std::fs::write(&path, toml).unwrap();
+    let (code, out, err) =
+        crate::common::run_ghv(&["solve", path.to_str().unwrap(), "--json", "--all-extremals"]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(code, Some(0), "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let list = j["extremals"].as_array().unwrap().clone();
+    for e in &list {
+        eprintln!(
+            "[extremals] {tag}: {} converged {} W {:?} lb, tf {:?} s, max bank {:?} deg, dive {:?} ft, {} its, best {}: {}",
+            e["family"], e["converged"], e["final_weight_lb"].as_f64(), e["final_time_s"].as_f64(),
+            e["max_bank_deg"].as_f64(), e["dive_ft"].as_f64(), e["newton_iterations"], e["best"], e["start"]
+        );
+    }
+    (j, list)
+}
+
+fn family<'a>(list: &'a [serde_json::Value], name: &str) -> &'a serde_json::Value {
+    list.iter()
+        .find(|e| e["family"] == name)
+        .unwrap_or_else(|| panic!("no family {name}: {list:?}"))
+}
+
+/// The dive-first and climb-first families of the highest targets (seeded from the initial
+/// flight path 3 deg lower / higher, then continued back). 90,000 -> 180,000 ft at 14,000
+/// ft/s: both seeds end on the default's extremal (weights within 1e-6 lb of the plain solve's,
+/// an independent solve), which dives first (more than 500 ft below the start). 62,000 ->
+/// 195,000 ft at 15,000 ft/s and 31 deg of inclination (the method notes' low start to a high
+/// target): the upright solution is a feasible point of the scenario's problem, so its optimum
+/// weighs at least as much; the returned best does, and both seeds reach it.
+#[test]
+#[ignore = "two scenarios, eight cold solves by the CLI (~2 min in release)"]
+fn all_extremals_high_targets_dive_and_climb_first() {
+    let w = |e: &serde_json::Value| e["final_weight_lb"].as_f64().unwrap();
+    let (_, list) = all_extremals(
+        "180k",
+        "[initial]\naltitude_ft = 90000\n[target]\naltitude_ft = 180000\nspeed_ft_s = 14000\n",
+    );
+    let plain = Planner::new()
+        .solve(&scenario(90_000.0, 180_000.0, 14_000.0, None), None)
+        .unwrap();
+    for name in ["default", "dive-first", "climb-first"] {
+        let e = family(&list, name);
+        assert_eq!(e["converged"], true, "{name}: {e:?}");
+        assert_within!(
+            w(e),
+            plain.final_weight_lb,
+            1e-6,
+            format!("{name} vs the plain solve")
+        );
+        assert!(
+            e["dive_ft"].as_f64().unwrap() > 500.0,
+            "{name} dives first: {e:?}"
+        );
+    }
+    assert!(plain.dive_ft() > 500.0, "{}", plain.dive_ft());
+
+    let (j, list) = all_extremals(
+        "195k",
+        "[initial]\naltitude_ft = 62000\n[target]\naltitude_ft = 195000\nspeed_ft_s = 15000\n\
+         inclination_deg = 31\n",
+    );
+    let (dive, climb, up) = (
+        family(&list, "dive-first"),
+        family(&list, "climb-first"),
+        family(&list, "upright"),
+    );
+    for e in [dive, climb, up] {
+        assert_eq!(e["converged"], true, "{e:?}");
+    }
+    assert!(up["max_bank_deg"].as_f64().unwrap() <= 90.0 + 1e-9);
+    let best = w(&j);
+    assert!(best >= w(up) - 1e-6, "best {best} vs upright {}", w(up));
+    assert_within!(w(dive), w(climb), 1e-6, "the two seeds reach one extremal");
+    assert!(
+        best >= w(dive) - 1e-6,
+        "best {best} vs dive-first {}",
+        w(dive)
+    );
+}
+
 /// The guidance honours `max_bank_deg`: the nominal case with a 30 deg limit flown closed loop
 /// (re-plans every second with the limit, the tail's plane correction clamped), with and
 /// without a 0.5 s attitude lag: the flown bank stays within the limit at every step (the lag

@@ -249,7 +249,9 @@ pub struct Solution {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Extremal {
     /// The family: "default" (the scenario's solve), "upright" (|bank| <= 90 deg imposed),
-    /// "released from upright" (the upright extremal continued back to the scenario's limit).
+    /// "released from upright" (the upright extremal continued back to the scenario's limit),
+    /// "dive-first" and "climb-first" (high targets: solved from an initial flight path
+    /// [`DIVE_CLIMB_SEED_DEG`] below / above the scenario's, then continued to it).
     pub family: String,
     /// The solve converged.
     pub converged: bool,
@@ -259,6 +261,9 @@ pub struct Extremal {
     pub final_time_s: Option<f64>,
     /// Largest |bank| over the nodes (deg), when converged.
     pub max_bank_deg: Option<f64>,
+    /// How far the extremal descends below its initial altitude (ft, 0 for a climb from the
+    /// start), when converged: tells a dive-first arc from a climb-first one.
+    pub dive_ft: Option<f64>,
     /// How it was solved (the `start` of its solution), or why it failed.
     pub start: String,
     /// Newton iterations it took (0 when it failed before any were counted).
@@ -280,6 +285,7 @@ impl Extremal {
                 final_weight_lb: Some(s.final_weight_lb),
                 final_time_s: Some(s.final_time_s),
                 max_bank_deg: Some(s.max_bank_deg),
+                dive_ft: Some(s.dive_ft()),
                 start: s.start.clone(),
                 newton_iterations: s.newton_iterations,
                 feasible: true,
@@ -291,6 +297,7 @@ impl Extremal {
                 final_weight_lb: None,
                 final_time_s: None,
                 max_bank_deg: None,
+                dive_ft: None,
                 start: e.to_string(),
                 newton_iterations: match e {
                     PlanError::NotConverged { iterations, .. } => *iterations,
@@ -305,6 +312,26 @@ impl Extremal {
 
 /// The bank limit of the upright family (deg).
 pub const UPRIGHT_BANK_DEG: f64 = 90.0;
+
+/// Targets at least this high (ft) get the "dive-first" and "climb-first" families of
+/// [`Planner::solve_extremals`]: climbing far, an ascent may first dive to denser air (more
+/// thrust) or climb at once.
+pub const DIVE_CLIMB_MIN_TARGET_FT: f64 = 180_000.0;
+
+/// The initial flight-path offset (deg) the dive-first / climb-first families are seeded
+/// from: the scenario solved with its initial flight path this much lower / higher, then
+/// continued back to its own.
+pub const DIVE_CLIMB_SEED_DEG: f64 = 3.0;
+
+impl Solution {
+    /// How far the solution descends below its initial altitude (ft; 0 when it never does).
+    pub fn dive_ft(&self) -> f64 {
+        match self.histories.get("altitude_ft").map(|h| h.as_slice()) {
+            Some([h0, rest @ ..]) => rest.iter().fold(0.0f64, |d, h| d.max(h0 - h)),
+            _ => 0.0,
+        }
+    }
+}
 
 /// Derivatives of the final weight (lb) of the optimum with respect to the scenario's inputs
 /// in interface units, from the solution's multipliers (`ghv_core::ocp::sensitivity`): the
@@ -759,7 +786,11 @@ impl Planner {
     ///   that: "upright", the scenario with |bank| <= 90 deg (a feasible point of the
     ///   scenario's problem, at least as light as its optimum), and "released from upright",
     ///   that extremal continued back to the scenario's limit ([`Planner::release_limit`]),
-    ///   which may end on another rolled extremal than the default's.
+    ///   which may end on another rolled extremal than the default's;
+    /// - for targets at least [`DIVE_CLIMB_MIN_TARGET_FT`] high: "dive-first" and
+    ///   "climb-first", the scenario solved (cold) with its initial flight path
+    ///   [`DIVE_CLIMB_SEED_DEG`] lower / higher, where the optimum dives / climbs at once, then
+    ///   continued back to the scenario ([`Planner::solve`] warm from it).
     ///
     /// The families are tried in that order; a failed one is reported (converged false, the
     /// reason in `start`). An error only when no family converged (the default's).
@@ -793,6 +824,12 @@ impl Planner {
                 ));
             }
         }
+        if sc.target.altitude_ft >= DIVE_CLIMB_MIN_TARGET_FT {
+            for (family, sign) in [("dive-first", -1.0), ("climb-first", 1.0)] {
+                let r = self.seeded_by_flight_path(sc, sign * DIVE_CLIMB_SEED_DEG);
+                found.push((Extremal::of(family, &r), r.ok()));
+            }
+        }
         // The heaviest; an earlier family wins a tie within 1e-6 lb (the same extremal
         // reached again from another start).
         let mut best: Option<(usize, f64)> = None;
@@ -820,6 +857,28 @@ impl Planner {
         sol.newton_iterations = list.iter().map(|e| e.newton_iterations).sum();
         sol.solve_time_ms = t0.elapsed().as_secs_f64() * 1e3;
         sol.extremals = Some(list);
+        Ok(sol)
+    }
+
+    /// The families "dive-first" / "climb-first" of [`Planner::solve_extremals`]: the scenario
+    /// solved cold with its initial flight path moved by `offset_deg`, then continued back to
+    /// the scenario (a warm [`Planner::solve`]); the Newton iterations of both counted.
+    fn seeded_by_flight_path(
+        &mut self,
+        sc: &Scenario,
+        offset_deg: f64,
+    ) -> Result<Solution, PlanError> {
+        let t0 = std::time::Instant::now();
+        let mut seed_sc = sc.clone();
+        seed_sc.initial.flight_path_deg += offset_deg;
+        let seed = self.solve(&seed_sc, None)?;
+        let mut sol = self.solve(sc, Some(&seed))?;
+        sol.start = format!(
+            "continued from the initial flight path {:+} deg ({}, {} iterations)",
+            offset_deg, seed.start, seed.newton_iterations
+        );
+        sol.newton_iterations += seed.newton_iterations;
+        sol.solve_time_ms = t0.elapsed().as_secs_f64() * 1e3;
         Ok(sol)
     }
 

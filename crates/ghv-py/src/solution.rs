@@ -128,7 +128,7 @@ impl Solution {
         Ok(d)
     }
     /// The extremal families of `solve(..., extremals=True)`: a list of dicts (`family`,
-    /// `converged`, `final_weight_lb`, `final_time_s`, `max_bank_deg`, `start`,
+    /// `converged`, `final_weight_lb`, `final_time_s`, `max_bank_deg`, `dive_ft`, `start`,
     /// `newton_iterations`, `feasible`, `best`), this solution the best; None for a plain
     /// solve.
     #[getter]
@@ -144,6 +144,7 @@ impl Solution {
             d.set_item("final_weight_lb", e.final_weight_lb)?;
             d.set_item("final_time_s", e.final_time_s)?;
             d.set_item("max_bank_deg", e.max_bank_deg)?;
+            d.set_item("dive_ft", e.dive_ft)?;
             d.set_item("start", &e.start)?;
             d.set_item("newton_iterations", e.newton_iterations)?;
             d.set_item("feasible", e.feasible)?;
