@@ -316,3 +316,22 @@ def test_extremals_55kft_reports_the_families_and_returns_the_best():
     assert json.loads(s.to_json())["extremals"] == s.extremals
     assert ghv.solve().extremals is None
     assert "extremals" not in json.loads(ghv.solve().to_json())
+
+
+@pytest.mark.slow
+def test_extremals_180kft_dive_and_climb_first_seeds_reach_the_diving_optimum():
+    """solve(..., extremals=True) on 90,000 -> 180,000 ft at 14,000 ft/s: the dive-first and
+    climb-first families (seeded 3 deg below / above the initial flight path) both converge
+    onto the plain solve's extremal (an independent solve), which dives first (dive_ft)."""
+    text = "[initial]\naltitude_ft = 90000\n[target]\naltitude_ft = 180000\nspeed_ft_s = 14000\n"
+    s = ghv.solve(text, extremals=True)
+    fam = {e["family"]: e for e in s.extremals}
+    assert {"default", "dive-first", "climb-first"} <= set(fam), s.extremals
+    plain = ghv.solve(text)
+    alt = plain.histories["altitude_ft"]
+    assert alt[0] - min(alt) > 500.0
+    for name in ("default", "dive-first", "climb-first"):
+        e = fam[name]
+        assert e["converged"], e
+        assert abs(e["final_weight_lb"] - plain.final_weight_lb) <= 1e-6, e
+        assert abs(e["dive_ft"] - (alt[0] - min(alt))) <= 1.0, e
