@@ -45,6 +45,15 @@ impl<const N: usize> Jet<N> {
         j
     }
 
+    /// The jet along variable `i` alone (the others held fixed): value, d/dx_i, d2/dx_i2.
+    pub fn section(&self, i: usize) -> Jet<1> {
+        Jet {
+            v: self.v,
+            g: [self.g[i]],
+            h: [[self.h[i][i]]],
+        }
+    }
+
     /// Applies a scalar function with value `f0`, first derivative `f1` and second derivative
     /// `f2` at `self.v` (second-order chain rule).
     #[inline]

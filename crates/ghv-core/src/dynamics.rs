@@ -168,24 +168,79 @@ pub fn air_velocity<S: Scalar>(
     Ok(vr)
 }
 
-/// The state derivative dx/dt (Sec. 3.3) for state `x = (r, V, m)` and control `u` at throttle
-/// `throttle`. Returns it with plain-number by-products.
-///
-/// Over [`Jet`] scalars its partials in x are those the costate equations need: the hand
-/// expansions of the text (the partials of rho, Vr, alpha, A, N and T in r, V and m of Sec. 4.1.2
-/// and 5.3, and Appendix B) are never written out.
-pub fn state_derivative<S: Scalar>(
+/// What the equations of motion need of the state alone (the control not yet chosen): the
+/// atmosphere, the air-relative velocity frame, Mach, dynamic pressure, the weight and gravity.
+/// The control search evaluates it once per point and H at many controls from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightCondition<S> {
+    /// Position (R0).
+    pub r: [S; 3],
+    /// Inertial velocity (sqrt(R0 G0)).
+    pub v: [S; 3],
+    /// |r|.
+    pub rn: S,
+    /// Geometric altitude (ft).
+    pub h_ft: S,
+    /// Density (slug/ft^3).
+    pub rho: S,
+    /// The relative-velocity frame (1_Vr, e1, e2).
+    pub one_vr: [S; 3],
+    /// Unit normal to 1_Vr in the vertical plane, pointing up.
+    pub e1: [S; 3],
+    /// 1_Vr x e1, pointing right.
+    pub e2: [S; 3],
+    /// Earth-relative airspeed (ft/s).
+    pub vr_ft: S,
+    /// Mach number.
+    pub mach: S,
+    /// Dynamic pressure (psf), Eq. (4.64).
+    pub qbar: S,
+    /// 1 / (m m0 G0): forces in lbf to accelerations in g's of the current weight.
+    pub inv_w: S,
+    /// Gravity over r: -1/|r|^3.
+    pub grav: S,
+    /// Density (plain number, for telemetry).
+    pub density: f64,
+    /// Speed of sound (ft/s, plain number, for telemetry).
+    pub speed_of_sound_ft_s: f64,
+}
+
+impl<S: Scalar> FlightCondition<S> {
+    /// The same condition with every scalar mapped by `f` (values out of jets, constants in).
+    pub fn map<T>(&self, f: impl Fn(S) -> T) -> FlightCondition<T> {
+        let m3 = |a: &[S; 3]| [f(a[0]), f(a[1]), f(a[2])];
+        FlightCondition {
+            r: m3(&self.r),
+            v: m3(&self.v),
+            rn: f(self.rn),
+            h_ft: f(self.h_ft),
+            rho: f(self.rho),
+            one_vr: m3(&self.one_vr),
+            e1: m3(&self.e1),
+            e2: m3(&self.e2),
+            vr_ft: f(self.vr_ft),
+            mach: f(self.mach),
+            qbar: f(self.qbar),
+            inv_w: f(self.inv_w),
+            grav: f(self.grav),
+            density: self.density,
+            speed_of_sound_ft_s: self.speed_of_sound_ft_s,
+        }
+    }
+}
+
+/// The flight condition at state `x = (r, V, m)`.
+// Inlined: over Jet<9> the condition is ~18 KB, and a call would copy it.
+#[inline(always)]
+pub fn flight_condition<S: Scalar>(
     models: &Models<'_>,
     env: &Environment,
     x: &[S; 7],
-    u: &Control<S>,
-    throttle: f64,
-) -> Result<([S; 7], Aux), Error> {
+) -> Result<FlightCondition<S>, Error> {
     let r = [x[0], x[1], x[2]];
     let v = [x[3], x[4], x[5]];
     let m = x[6];
     Error::finite("mass", m.value())?;
-    Error::finite("roll", u.roll.value())?;
     if !(m.value() > 0.0) {
         return Err(Error::Invalid {
             what: "mass is not positive",
@@ -212,75 +267,143 @@ pub fn state_derivative<S: Scalar>(
     );
     let vr = air_velocity(models.wind, env, &r, &v, h_ft)?;
     let (one_vr, e1, e2, vrn) = wind_frame(&r, &vr)?;
-    let vu = speed_unit_ft_s();
-    let vr_ft = vrn * vu;
-    let mach = vr_ft / a_snd;
-    let (ca, cn, thrust, flow) = if S::HAS_DERIVATIVES {
-        let aero = models.aero.coefficients(mach.value(), u.alpha.value())?;
+    let vr_ft = vrn * speed_unit_ft_s();
+    Ok(FlightCondition {
+        r,
+        v,
+        rn,
+        h_ft,
+        rho,
+        one_vr,
+        e1,
+        e2,
+        vr_ft,
+        mach: vr_ft / a_snd,
+        // Eq. (4.64): dynamic pressure (psf).
+        qbar: rho * vr_ft * vr_ft * 0.5,
+        // Forces in g's of the current weight: the dimensional forces over m m0 G0.
+        inv_w: S::cst(1.0) / (m * env.scales.weight0_lb),
+        grav: S::cst(-1.0) / (rn * rn * rn),
+        density: atm.density,
+        speed_of_sound_ft_s: atm.speed_of_sound,
+    })
+}
+
+/// The model outputs one evaluation needs: axial and normal coefficients, thrust (lbf) and fuel
+/// flow (slug/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Forces<S> {
+    /// Axial-force coefficient C_A.
+    pub ca: S,
+    /// Normal-force coefficient C_N.
+    pub cn: S,
+    /// Thrust (lbf).
+    pub thrust: S,
+    /// Fuel mass flow (slug/s).
+    pub flow: S,
+}
+
+/// The models sampled at a flight condition and control (full partials over jets, the models'
+/// fast paths over plain values).
+#[inline(always)]
+pub fn forces<S: Scalar>(
+    models: &Models<'_>,
+    c: &FlightCondition<S>,
+    alpha: S,
+    throttle: f64,
+) -> Result<Forces<S>, Error> {
+    let (rho, vr_ft, mach) = (c.rho, c.vr_ft, c.mach);
+    if S::HAS_DERIVATIVES {
+        let aero = models.aero.coefficients(mach.value(), alpha.value())?;
         let eng = models.engine.sample(
             rho.value(),
             vr_ft.value(),
             mach.value(),
-            u.alpha.value(),
+            alpha.value(),
             throttle,
         )?;
-        let e_in = [rho, vr_ft, mach, u.alpha];
-        (
-            S::lift(&aero.ca, &[mach, u.alpha]),
-            S::lift(&aero.cn, &[mach, u.alpha]),
-            S::lift(&eng.thrust_lbf, &e_in),
-            S::lift(&eng.fuel_flow_slug_s, &e_in),
-        )
+        let e_in = [rho, vr_ft, mach, alpha];
+        Ok(Forces {
+            ca: S::lift(&aero.ca, &[mach, alpha]),
+            cn: S::lift(&aero.cn, &[mach, alpha]),
+            thrust: S::lift(&eng.thrust_lbf, &e_in),
+            flow: S::lift(&eng.fuel_flow_slug_s, &e_in),
+        })
     } else {
         // Plain values: the models' fast paths, no partials.
         let aero = models
             .aero
-            .coefficient_values(mach.value(), u.alpha.value())?;
+            .coefficient_values(mach.value(), alpha.value())?;
         let eng = models.engine.values(
             rho.value(),
             vr_ft.value(),
             mach.value(),
-            u.alpha.value(),
+            alpha.value(),
             throttle,
         )?;
-        (
-            S::cst(aero.ca),
-            S::cst(aero.cn),
-            S::cst(eng.thrust_lbf),
-            S::cst(eng.fuel_flow_slug_s),
-        )
-    };
-    // Eq. (4.64): dynamic pressure (psf).
-    let qbar = rho * vr_ft * vr_ft * 0.5;
-    let w0 = env.scales.weight0_lb;
-    // Forces in g's of the current weight: the dimensional forces over m m0 G0.
-    let inv_w = S::cst(1.0) / (m * w0);
-    let sref = models.aero.reference_area_ft2();
+        Ok(Forces {
+            ca: S::cst(aero.ca),
+            cn: S::cst(aero.cn),
+            thrust: S::cst(eng.thrust_lbf),
+            flow: S::cst(eng.fuel_flow_slug_s),
+        })
+    }
+}
+
+/// The state derivative from a flight condition, a control and the model outputs there.
+#[inline(always)]
+pub fn rates<S: Scalar>(
+    env: &Environment,
+    reference_area_ft2: f64,
+    c: &FlightCondition<S>,
+    u: &Control<S>,
+    f: &Forces<S>,
+) -> [S; 7] {
     // Eq. (3.21) (lbf) in g's: Eq. (3.27).
-    let a_ax = qbar * ca * sref * inv_w;
+    let a_ax = c.qbar * f.ca * reference_area_ft2 * c.inv_w;
     // Eq. (3.22) (lbf) in g's: Eq. (3.28).
-    let a_n = qbar * cn * sref * inv_w;
+    let a_n = c.qbar * f.cn * reference_area_ft2 * c.inv_w;
     // Eq. (3.30); with the thrust of Eq. (5.10) this is Eq. (5.11).
-    let a_t = thrust * inv_w;
-    let (b, n) = body_axes(&one_vr, &e1, &e2, u);
-    let g = S::cst(-1.0) / (rn * rn * rn);
+    let a_t = f.thrust * c.inv_w;
+    let (b, n) = body_axes(&c.one_vr, &c.e1, &c.e2, u);
     let mut dx = [S::cst(0.0); 7];
     for i in 0..3 {
         // Eq. (3.24).
-        dx[i] = v[i];
+        dx[i] = c.v[i];
         // Eq. (3.25).
-        dx[3 + i] = r[i] * g + b[i] * (a_t - a_ax) + n[i] * a_n;
+        dx[3 + i] = c.r[i] * c.grav + b[i] * (a_t - a_ax) + n[i] * a_n;
     }
     // Eq. (3.26): m' = -(mdot / m0) in time units sqrt(R0/G0), mdot = T / (G0 Isp).
-    dx[6] = -(flow * (time_unit_s() / env.scales.mass0_slug()));
+    dx[6] = -(f.flow * (time_unit_s() / env.scales.mass0_slug()));
+    dx
+}
+
+/// The state derivative dx/dt (Sec. 3.3) for state `x = (r, V, m)` and control `u` at throttle
+/// `throttle`. Returns it with plain-number by-products.
+///
+/// Over [`Jet`] scalars its partials in x are those the costate equations need: the hand
+/// expansions of the text (the partials of rho, Vr, alpha, A, N and T in r, V and m of Sec. 4.1.2
+/// and 5.3, and Appendix B) are never written out.
+pub fn state_derivative<S: Scalar>(
+    models: &Models<'_>,
+    env: &Environment,
+    x: &[S; 7],
+    u: &Control<S>,
+    throttle: f64,
+) -> Result<([S; 7], Aux), Error> {
+    Error::finite("mass", x[6].value())?;
+    Error::finite("roll", u.roll.value())?;
+    let c = flight_condition(models, env, x)?;
+    let f = forces(models, &c, u.alpha, throttle)?;
+    let dx = rates(env, models.aero.reference_area_ft2(), &c, u, &f);
     let aux = Aux {
-        altitude_ft: h_ft.value(),
-        relative_speed_ft_s: vr_ft.value(),
-        mach: mach.value(),
-        qbar_psf: qbar.value(),
-        thrust_lbf: thrust.value(),
-        density: atm.density,
-        speed_of_sound_ft_s: atm.speed_of_sound,
+        altitude_ft: c.h_ft.value(),
+        relative_speed_ft_s: c.vr_ft.value(),
+        mach: c.mach.value(),
+        qbar_psf: c.qbar.value(),
+        thrust_lbf: f.thrust.value(),
+        density: c.density,
+        speed_of_sound_ft_s: c.speed_of_sound_ft_s,
     };
     Ok((dx, aux))
 }

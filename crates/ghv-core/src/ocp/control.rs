@@ -14,8 +14,10 @@
 
 use super::settings::OcpSettings;
 use crate::ad::{v3, Jet, Scalar};
-use crate::dynamics::{air_velocity, state_derivative, wind_frame, Control, Environment, Models};
-use crate::units::R0_FT;
+use crate::dynamics::{
+    flight_condition, rates, state_derivative, Control, Environment, FlightCondition, Forces,
+    Models,
+};
 use crate::Error;
 use core::f64::consts::PI;
 
@@ -84,6 +86,11 @@ pub fn hamiltonian<S: Scalar>(
     u: &Control<S>,
 ) -> Result<(S, [S; 7]), Error> {
     let (f, _) = state_derivative(models, env, x, u, settings.throttle)?;
+    Ok((regularized_h(settings, &f, p, u), f))
+}
+
+/// P . f minus the regularization of the cold start's first links.
+fn regularized_h<S: Scalar>(settings: &OcpSettings, f: &[S; 7], p: &[f64; 7], u: &Control<S>) -> S {
     let mut h = S::cst(0.0);
     for i in 0..7 {
         h = h + f[i] * p[i];
@@ -96,7 +103,121 @@ pub fn hamiltonian<S: Scalar>(
         let dr = u.roll - (settings.roll_ref + shift);
         h = h - dr * dr * (0.5 * settings.eps_roll);
     }
-    Ok((h, f))
+    h
+}
+
+/// H at one point (x, P) as a function of the control, for the control search: what depends on
+/// the state alone (atmosphere, wind, the relative-velocity frame, Mach, q-bar) is evaluated once,
+/// and the models are asked for partials in alpha only. Its values and partials equal those of
+/// [`hamiltonian`] at the same point bit for bit (test `cached_hamiltonian_equals_the_full_one`):
+/// the condition is kept twice, as plain arithmetic rounds it and as jet arithmetic does (a jet
+/// divides as a * (1/b)).
+pub struct HamiltonianAt<'a> {
+    models: &'a Models<'a>,
+    env: &'a Environment,
+    s: &'a OcpSettings,
+    p: &'a [f64; 7],
+    plain: FlightCondition<f64>,
+    jet: FlightCondition<f64>,
+}
+
+impl<'a> HamiltonianAt<'a> {
+    /// The state-only part of H at (x, P).
+    pub fn new(
+        models: &'a Models<'a>,
+        env: &'a Environment,
+        s: &'a OcpSettings,
+        x: &[f64; 7],
+        p: &'a [f64; 7],
+    ) -> Result<Self, Error> {
+        let plain = flight_condition(models, env, x)?;
+        let xs: [Jet<1>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
+        let jet = flight_condition(models, env, &xs)?.map(|j| j.v);
+        Ok(Self {
+            models,
+            env,
+            s,
+            p,
+            plain,
+            jet,
+        })
+    }
+
+    /// H at (alpha, roll), plain value.
+    pub fn value(&self, alpha: f64, roll: f64) -> Result<f64, Error> {
+        Error::finite("roll", roll)?;
+        let c = &self.plain;
+        let u = Control { alpha, roll };
+        let aero = self.models.aero.coefficient_values(c.mach, alpha)?;
+        let eng = self
+            .models
+            .engine
+            .values(c.rho, c.vr_ft, c.mach, alpha, self.s.throttle)?;
+        let f = Forces {
+            ca: aero.ca,
+            cn: aero.cn,
+            thrust: eng.thrust_lbf,
+            flow: eng.fuel_flow_slug_s,
+        };
+        let dx = rates(self.env, self.models.aero.reference_area_ft2(), c, &u, &f);
+        Ok(regularized_h(self.s, &dx, self.p, &u))
+    }
+
+    /// H with its derivatives in alpha (`K = 1`) or in (alpha, roll) (`K = 2`).
+    pub fn jet<const K: usize>(&self, alpha: f64, roll: f64) -> Result<Jet<K>, Error> {
+        Error::finite("roll", roll)?;
+        let j = &self.jet;
+        let c = j.map(Jet::<K>::constant);
+        let u = Control {
+            alpha: Jet::<K>::variable(alpha, 0),
+            // Index 1 is past the jet for K = 1: the roll is then a constant.
+            roll: Jet::<K>::variable(roll, 1),
+        };
+        let [ca, cn] = self.models.aero.axial_normal_in_alpha(j.mach, alpha)?;
+        let [thrust, flow] = self.models.engine.thrust_flow_in_alpha(
+            j.rho,
+            j.vr_ft,
+            j.mach,
+            alpha,
+            self.s.throttle,
+        )?;
+        let f = Forces {
+            ca: in_alpha(&ca),
+            cn: in_alpha(&cn),
+            thrust: in_alpha(&thrust),
+            flow: in_alpha(&flow),
+        };
+        let dx = rates(self.env, self.models.aero.reference_area_ft2(), &c, &u, &f);
+        Ok(regularized_h(self.s, &dx, self.p, &u))
+    }
+
+    /// The roll that points the lift-side normal along the part of Pv normal to Vr, or `hint`
+    /// if Pv is (nearly) parallel to Vr.
+    ///
+    /// With it the body axis lies in the plane of Pv and Vr, Eq. (4.46), for every alpha, so
+    /// 1_b . Pv = |Pv| cos(Phi - alpha), Eq. (4.48), and 1_n . Pv = |Pv| sin(Phi - alpha),
+    /// Eq. (4.49), with Phi the angle between Pv and Vr, Eq. (4.47).
+    pub fn pv_roll(&self, hint: f64) -> f64 {
+        let (e1, e2) = (&self.plain.e1, &self.plain.e2);
+        let pv = [self.p[3], self.p[4], self.p[5]];
+        let (c1, c2) = (v3::dot(&pv, e1), v3::dot(&pv, e2));
+        // |Pv| sin Phi, Eq. (4.47): the part of Pv normal to Vr.
+        let perp = libm::sqrt(c1 * c1 + c2 * c2);
+        let pn = v3::norm(&pv);
+        if !(perp > PV_ALONG_VR_TOL * pn) {
+            return hint;
+        }
+        libm::atan2(c2, c1)
+    }
+}
+
+/// A jet in alpha as a jet in (alpha, roll): alpha is variable 0 of both (the roll's partials
+/// are zero, as the full chain rule gives them).
+fn in_alpha<const K: usize>(j: &Jet<1>) -> Jet<K> {
+    let mut out = Jet::<K>::constant(j.v);
+    out.g[0] = j.g[0];
+    out.h[0][0] = j.h[0][0];
+    out
 }
 
 /// Wraps an angle to (-pi, pi].
@@ -115,11 +236,7 @@ pub fn wrap(a: f64) -> f64 {
 }
 
 /// The roll that points the lift-side normal along the part of Pv normal to Vr, or `hint` if
-/// Pv is (nearly) parallel to Vr.
-///
-/// With it the body axis lies in the plane of Pv and Vr, Eq. (4.46), for every alpha, so
-/// 1_b . Pv = |Pv| cos(Phi - alpha), Eq. (4.48), and 1_n . Pv = |Pv| sin(Phi - alpha),
-/// Eq. (4.49), with Phi the angle between Pv and Vr, Eq. (4.47).
+/// Pv is (nearly) parallel to Vr ([`HamiltonianAt::pv_roll`]).
 pub fn pv_roll(
     models: &Models<'_>,
     env: &Environment,
@@ -127,39 +244,8 @@ pub fn pv_roll(
     p: &[f64; 7],
     hint: f64,
 ) -> Result<f64, Error> {
-    let r = [x[0], x[1], x[2]];
-    let v = [x[3], x[4], x[5]];
-    let h_ft = (v3::norm(&r) - 1.0) * R0_FT;
-    let vr = air_velocity(models.wind, env, &r, &v, h_ft)?;
-    let (_, e1, e2, _) = wind_frame(&r, &vr)?;
-    let pv = [p[3], p[4], p[5]];
-    let (c1, c2) = (v3::dot(&pv, &e1), v3::dot(&pv, &e2));
-    // |Pv| sin Phi, Eq. (4.47): the part of Pv normal to Vr.
-    let perp = libm::sqrt(c1 * c1 + c2 * c2);
-    let pn = v3::norm(&pv);
-    if !(perp > PV_ALONG_VR_TOL * pn) {
-        return Ok(hint);
-    }
-    Ok(libm::atan2(c2, c1))
-}
-
-/// H with its derivatives in alpha (`K = 1`) or in (alpha, roll) (`K = 2`).
-fn h_jet<const K: usize>(
-    models: &Models<'_>,
-    env: &Environment,
-    s: &OcpSettings,
-    x: &[f64; 7],
-    p: &[f64; 7],
-    alpha: f64,
-    roll: f64,
-) -> Result<Jet<K>, Error> {
-    let xs: [Jet<K>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
-    let u = Control {
-        alpha: Jet::<K>::variable(alpha, 0),
-        // Index 1 is past the jet for K = 1: the roll is then a constant.
-        roll: Jet::<K>::variable(roll, 1),
-    };
-    Ok(hamiltonian(models, env, s, &xs, p, &u)?.0)
+    let s = OcpSettings::default();
+    Ok(HamiltonianAt::new(models, env, &s, x, p)?.pv_roll(hint))
 }
 
 /// Best alpha on one roll branch: coarse scan plus safeguarded Newton on dH/dalpha.
@@ -168,14 +254,8 @@ fn h_jet<const K: usize>(
 /// [alpha_min, alpha_max] (the bounds of Eq. (4.83) and Eq. (4.84)) is the root of
 /// dH/dalpha = 0, Eq. (4.51), or a bound, Eq. (4.90). dH/dalpha, Eq. (4.52), comes from a jet in
 /// alpha rather than from its printed expansion.
-fn best_on_branch(
-    models: &Models<'_>,
-    env: &Environment,
-    s: &OcpSettings,
-    x: &[f64; 7],
-    p: &[f64; 7],
-    roll: f64,
-) -> Result<ControlSolution, Error> {
+fn best_on_branch(hz: &HamiltonianAt<'_>, roll: f64) -> Result<ControlSolution, Error> {
+    let s = hz.s;
     let (lo, hi) = (s.alpha_min, s.alpha_max);
     let c = &s.search;
     let n = c.scan_points.max(2);
@@ -184,8 +264,7 @@ fn best_on_branch(
     let mut best_h = f64::NEG_INFINITY;
     for k in 0..n {
         let a = if k + 1 == n { hi } else { lo + step * k as f64 };
-        let u = Control { alpha: a, roll };
-        let (h, _) = hamiltonian(models, env, s, x, p, &u)?;
+        let h = hz.value(a, roll)?;
         if !h.is_finite() {
             return Err(Error::NonFinite {
                 what: "Hamiltonian in the control search",
@@ -205,7 +284,7 @@ fn best_on_branch(
     let mut a_lo = (a_best - step).max(lo);
     let mut a_hi = (a_best + step).min(hi);
     let mut a = a_best;
-    let mut j = h_jet::<1>(models, env, s, x, p, a, roll)?;
+    let mut j = hz.jet::<1>(a, roll)?;
     // A maximum on a bound: the slope points out of the allowed range there.
     if (best_k == 0 && j.g[0] <= 0.0) || (best_k + 1 == n && j.g[0] >= 0.0) {
         return Ok(ControlSolution {
@@ -232,14 +311,14 @@ fn best_on_branch(
         }
         let done = (next - a).abs() < tol || (a_hi - a_lo) < tol;
         a = next;
-        j = h_jet::<1>(models, env, s, x, p, a, roll)?;
+        j = hz.jet::<1>(a, roll)?;
         if done {
             break;
         }
     }
     // Never return something worse than the scan found.
     if j.v < best_h {
-        let jb = h_jet::<1>(models, env, s, x, p, a_best, roll)?;
+        let jb = hz.jet::<1>(a_best, roll)?;
         return Ok(ControlSolution {
             alpha: a_best,
             roll,
@@ -264,18 +343,12 @@ fn best_on_branch(
 /// Joint ascent in (alpha, roll) from a branch's best point, for a regularized roll (with no
 /// roll regularization the branch roll is already optimal for every alpha). Monotone in H,
 /// projected on the alpha bounds, capped.
-fn polish_2d(
-    models: &Models<'_>,
-    env: &Environment,
-    s: &OcpSettings,
-    x: &[f64; 7],
-    p: &[f64; 7],
-    start: ControlSolution,
-) -> Result<ControlSolution, Error> {
+fn polish_2d(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<ControlSolution, Error> {
+    let s = hz.s;
     let (lo, hi) = (s.alpha_min, s.alpha_max);
     let (mut a, mut r) = (start.alpha, start.roll);
     let c = &s.search;
-    let mut j = h_jet::<2>(models, env, s, x, p, a, r)?;
+    let mut j = hz.jet::<2>(a, r)?;
     let max_da = c.max_alpha_step;
     for _ in 0..c.refine_iterations {
         let (g, hm) = (j.g, j.h);
@@ -318,7 +391,7 @@ fn polish_2d(
             // `polish_alpha`).
             a = (a + da).clamp(lo, hi);
             r = clamp_roll(r + dr, s.max_roll).0;
-            j = h_jet::<2>(models, env, s, x, p, a, r)?;
+            j = hz.jet::<2>(a, r)?;
             break;
         }
         let big = (da.abs() / max_da).max(dr.abs() / c.max_roll_step);
@@ -330,7 +403,7 @@ fn polish_2d(
         for _ in 0..c.line_search_halvings {
             let at = (a + da).clamp(lo, hi);
             let rt = clamp_roll(r + dr, s.max_roll).0;
-            let jt = h_jet::<2>(models, env, s, x, p, at, rt)?;
+            let jt = hz.jet::<2>(at, rt)?;
             if jt.v >= j.v {
                 accepted = true;
                 let small = (at - a).abs() < c.small_step && wrap(rt - r).abs() < c.small_step;
@@ -423,16 +496,17 @@ pub fn optimal_control(
     p: &[f64; 7],
     roll_hint: f64,
 ) -> Result<ControlSolution, Error> {
-    let roll = pv_roll(models, env, x, p, roll_hint)?;
+    let hz = HamiltonianAt::new(models, env, s, x, p)?;
+    let roll = hz.pv_roll(roll_hint);
     let (ra, fa) = clamp_roll(roll, s.max_roll);
     let (rb, fb) = clamp_roll(wrap(roll + PI), s.max_roll);
-    let mut a = best_on_branch(models, env, s, x, p, ra)?;
-    let mut b = best_on_branch(models, env, s, x, p, rb)?;
+    let mut a = best_on_branch(&hz, ra)?;
+    let mut b = best_on_branch(&hz, rb)?;
     a.roll_bound = fa;
     b.roll_bound = fb;
     if s.eps_roll > 0.0 {
-        a = polish_2d(models, env, s, x, p, a)?;
-        b = polish_2d(models, env, s, x, p, b)?;
+        a = polish_2d(&hz, a)?;
+        b = polish_2d(&hz, b)?;
     }
     // Prefer the branch nearer the hint when the two are equal to rounding (planar symmetry).
     let tie = (a.h - b.h).abs() <= s.search.tie_tol * (1.0 + a.h.abs());
@@ -460,7 +534,7 @@ pub fn optimal_control(
         for c in [a, b] {
             if c.roll_bound != 0 {
                 let side = -c.roll_bound;
-                let mut o = best_on_branch(models, env, s, x, p, f64::from(side) * s.max_roll)?;
+                let mut o = best_on_branch(&hz, f64::from(side) * s.max_roll)?;
                 o.roll_bound = side;
                 cands[n] = o;
                 n += 1;
@@ -507,8 +581,9 @@ pub fn local_control(
 ) -> Result<ControlSolution, Error> {
     let mut from = *start;
     from.alpha = from.alpha.clamp(s.alpha_min, s.alpha_max);
+    let hz = HamiltonianAt::new(models, env, s, x, p)?;
     if s.eps_roll == 0.0 {
-        let r = pv_roll(models, env, x, p, start.roll)?;
+        let r = hz.pv_roll(start.roll);
         let flip = wrap(r + PI);
         let branch = if wrap(r - start.roll).abs() <= wrap(flip - start.roll).abs() {
             r
@@ -518,27 +593,21 @@ pub fn local_control(
         let (roll, flag) = clamp_roll(branch, s.max_roll);
         from.roll = roll;
         // That roll is optimal for every alpha: a 1-D ascent in alpha is enough.
-        let mut sol = polish_alpha(models, env, s, x, p, from)?;
+        let mut sol = polish_alpha(&hz, from)?;
         sol.roll_bound = flag;
         return Ok(sol);
     }
-    polish_2d(models, env, s, x, p, from)
+    polish_2d(&hz, from)
 }
 
 /// Monotone safeguarded Newton ascent of H in alpha at a fixed roll, projected on the alpha
 /// bounds, capped: the local search when the roll needs no refinement.
-fn polish_alpha(
-    models: &Models<'_>,
-    env: &Environment,
-    s: &OcpSettings,
-    x: &[f64; 7],
-    p: &[f64; 7],
-    start: ControlSolution,
-) -> Result<ControlSolution, Error> {
+fn polish_alpha(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<ControlSolution, Error> {
+    let s = hz.s;
     let (lo, hi) = (s.alpha_min, s.alpha_max);
     let (mut a, r) = (start.alpha, start.roll);
     let c = &s.search;
-    let mut j = h_jet::<1>(models, env, s, x, p, a, r)?;
+    let mut j = hz.jet::<1>(a, r)?;
     let max_da = c.max_alpha_step;
     for _ in 0..c.refine_iterations {
         let (g, hh) = (j.g[0], j.h[0][0]);
@@ -558,14 +627,14 @@ fn polish_alpha(
             // Quadratic convergence: this step leaves an error of order da^2; H changes by
             // less than its rounding, so a line search could not judge it.
             a = (a + da).clamp(lo, hi);
-            j = h_jet::<1>(models, env, s, x, p, a, r)?;
+            j = hz.jet::<1>(a, r)?;
             break;
         }
         da = da.clamp(-max_da, max_da);
         let mut accepted = false;
         for _ in 0..c.line_search_halvings {
             let at = (a + da).clamp(lo, hi);
-            let jt = h_jet::<1>(models, env, s, x, p, at, r)?;
+            let jt = hz.jet::<1>(at, r)?;
             if jt.v >= j.v {
                 accepted = true;
                 let small = (at - a).abs() < c.small_step;

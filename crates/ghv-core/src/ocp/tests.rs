@@ -1,6 +1,6 @@
 //! Checks of the necessary conditions against central differences and brute force.
 
-use super::control::{hamiltonian, optimal_control, pv_roll};
+use super::control::{hamiltonian, optimal_control, pv_roll, HamiltonianAt};
 use super::*;
 use crate::atmosphere::Us76;
 use crate::dynamics::{Control, Environment, Models};
@@ -265,6 +265,105 @@ fn optimal_control_is_the_global_maximizer_of_h() {
     assert_eq!(roll, 0.25);
     let sol = optimal_control(&fx.models(), &env, &s, &x, &p, 0.25).unwrap();
     assert!(sol.alpha.is_finite() && sol.roll.is_finite() && sol.h.is_finite());
+}
+
+/// The control search's cached H (the state-only part once per point, partials in alpha only)
+/// equals the full evaluation bit for bit: plain values against `hamiltonian::<f64>`, jets in
+/// alpha and in (alpha, roll) against `hamiltonian` over jets with the state held constant, the
+/// roll against the relative-velocity frame computed afresh; over random points of the ascent
+/// (winds, rotating Earth, both model sources, regularized or not).
+#[test]
+fn cached_hamiltonian_equals_the_full_one() {
+    use crate::ad::Jet;
+    use crate::vehicle::ModelSource;
+    let mut fx = Fixture::new();
+    let mut seed = 0x5EED_u64;
+    let mut uniform = |lo: f64, hi: f64| {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let mut n = 0;
+    for case in 0..400 {
+        let source = if case % 4 == 3 {
+            ModelSource::Table
+        } else {
+            ModelSource::Fit
+        };
+        fx.aero.source = source;
+        fx.eng.source = source;
+        let env = Environment::new(uniform(240_000.0, 300_000.0), case % 5 != 4);
+        let r = frames::position(
+            1.0 + uniform(60_000.0, 200_000.0) / R0_FT,
+            uniform(-60.0, 60.0) * D,
+            uniform(-180.0, 180.0) * D,
+        );
+        let speed = env.scales.speed(uniform(4_000.0, 17_000.0));
+        let v = frames::velocity(
+            &r,
+            speed,
+            uniform(-5.0, 15.0) * D,
+            uniform(-90.0, 180.0) * D,
+        )
+        .unwrap();
+        let x = [r[0], r[1], r[2], v[0], v[1], v[2], uniform(0.6, 1.0)];
+        let p: [f64; 7] = core::array::from_fn(|_| uniform(-4.0, 4.0));
+        let mut settings = OcpSettings::default();
+        settings.throttle = uniform(0.0, 2.0);
+        if case % 3 == 1 {
+            settings.eps_alpha = uniform(0.0, 1.0);
+            settings.alpha_ref = uniform(0.0, 0.15);
+            settings.eps_roll = uniform(0.0, 1.0);
+            settings.roll_ref = uniform(-3.0, 3.0);
+        }
+        let models = fx.models();
+        let hz = HamiltonianAt::new(&models, &env, &settings, &x, &p).unwrap();
+        // The roll: the frame afresh, as `pv_roll` computed it before the cache.
+        let h_ft = (crate::ad::v3::norm(&r) - 1.0) * R0_FT;
+        let vr = crate::dynamics::air_velocity(&fx.wind, &env, &r, &v, h_ft).unwrap();
+        let (_, e1, e2, _) = crate::dynamics::wind_frame(&r, &vr).unwrap();
+        let pv = [p[3], p[4], p[5]];
+        let (c1, c2) = (crate::ad::v3::dot(&pv, &e1), crate::ad::v3::dot(&pv, &e2));
+        assert_eq!(hz.pv_roll(0.0), libm::atan2(c2, c1));
+        let xj1: [Jet<1>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
+        let xj2: [Jet<2>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
+        for _ in 0..8 {
+            let (alpha, roll) = (uniform(-3.0, 21.0) * D, uniform(-4.0, 4.0));
+            let u = Control { alpha, roll };
+            let full = hamiltonian(&models, &env, &settings, &x, &p, &u).unwrap().0;
+            assert_eq!(hz.value(alpha, roll).unwrap(), full, "H at case {case}");
+            let u1 = Control {
+                alpha: Jet::<1>::variable(alpha, 0),
+                roll: Jet::<1>::constant(roll),
+            };
+            let full1 = hamiltonian(&models, &env, &settings, &xj1, &p, &u1)
+                .unwrap()
+                .0;
+            assert_eq!(
+                hz.jet::<1>(alpha, roll).unwrap(),
+                full1,
+                "H(alpha) at case {case}"
+            );
+            let u2 = Control {
+                alpha: Jet::<2>::variable(alpha, 0),
+                roll: Jet::<2>::variable(roll, 1),
+            };
+            let full2 = hamiltonian(&models, &env, &settings, &xj2, &p, &u2)
+                .unwrap()
+                .0;
+            assert_eq!(
+                hz.jet::<2>(alpha, roll).unwrap(),
+                full2,
+                "H(alpha, roll) at case {case}"
+            );
+            n += 1;
+        }
+        // Bad controls are refused as the full evaluation refuses them.
+        assert!(hz.value(30.0 * D, 0.0).is_err());
+        assert!(hz.jet::<1>(0.1, f64::NAN).is_err());
+    }
+    assert_eq!(n, 3_200);
 }
 
 #[test]

@@ -401,6 +401,14 @@ impl Aerodynamics for GhameAero {
         let [cl, cd, ca, cn] = self.eval(m, a);
         Ok(AeroValues { cl, cd, ca, cn })
     }
+
+    fn axial_normal_in_alpha(&self, mach: f64, alpha_rad: f64) -> Result<[Jet<1>; 2], Error> {
+        let (m, a) = self.check(mach, alpha_rad)?;
+        // Forward jets carry each variable's partials independently: these equal the alpha
+        // sections of `coefficients` bit for bit (test `alpha_sections_equal_the_full_jets`).
+        let [_, _, ca, cn] = self.eval(Jet::<1>::constant(m), Jet::<1>::variable(a, 0));
+        Ok([ca, cn])
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -560,6 +568,27 @@ impl Engine for GhameEngine {
             isp_s,
             fuel_flow_slug_s,
         })
+    }
+
+    fn thrust_flow_in_alpha(
+        &self,
+        density_slug_ft3: f64,
+        relative_speed_ft_s: f64,
+        mach: f64,
+        alpha_rad: f64,
+        throttle: f64,
+    ) -> Result<[Jet<1>; 2], Error> {
+        let [rho, vr, m, a, p] = self.check(
+            density_slug_ft3,
+            relative_speed_ft_s,
+            mach,
+            alpha_rad,
+            throttle,
+        )?;
+        let c = Jet::<1>::constant;
+        // One variable instead of five: the same alpha partials (see `axial_normal_in_alpha`).
+        let [thrust, _, fuel] = self.eval(c(rho), c(vr), c(m), Jet::<1>::variable(a, 0), c(p));
+        Ok([thrust, fuel])
     }
 }
 

@@ -79,6 +79,14 @@ pub trait Aerodynamics {
     fn coefficient_values(&self, mach: f64, alpha_rad: f64) -> Result<AeroValues, Error> {
         self.coefficients(mach, alpha_rad).map(|s| s.values())
     }
+
+    /// (C_A, C_N) with partials in alpha alone, at a fixed Mach: what the control search
+    /// needs (defaults to the alpha sections of [`Self::coefficients`]; a model may compute
+    /// them directly, with the same values and alpha partials).
+    fn axial_normal_in_alpha(&self, mach: f64, alpha_rad: f64) -> Result<[Jet<1>; 2], Error> {
+        let s = self.coefficients(mach, alpha_rad)?;
+        Ok([s.ca.section(1), s.cn.section(1)])
+    }
 }
 
 /// Index of density in the engine jets.
@@ -170,6 +178,31 @@ pub trait Engine {
             throttle,
         )
         .map(|s| s.values())
+    }
+
+    /// (thrust, fuel flow) with partials in alpha alone, at a fixed flight condition and
+    /// throttle: what the control search needs (defaults to the alpha sections of
+    /// [`Self::sample`]; a model may compute them directly, with the same values and alpha
+    /// partials).
+    fn thrust_flow_in_alpha(
+        &self,
+        density_slug_ft3: f64,
+        relative_speed_ft_s: f64,
+        mach: f64,
+        alpha_rad: f64,
+        throttle: f64,
+    ) -> Result<[Jet<1>; 2], Error> {
+        let s = self.sample(
+            density_slug_ft3,
+            relative_speed_ft_s,
+            mach,
+            alpha_rad,
+            throttle,
+        )?;
+        Ok([
+            s.thrust_lbf.section(ENGINE_ALPHA),
+            s.fuel_flow_slug_s.section(ENGINE_ALPHA),
+        ])
     }
 }
 

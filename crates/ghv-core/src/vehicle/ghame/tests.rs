@@ -470,6 +470,65 @@ fn fast_path_equals_jet_values_bit_for_bit() {
     }
 }
 
+/// The alpha-only jets the control search asks for equal the alpha sections of the full jets
+/// bit for bit (forward jets carry each variable's partials independently), on both sources,
+/// across the envelope, below the fit's Mach floor and at zero throttle; and bad input is
+/// refused the same way.
+#[test]
+fn alpha_sections_equal_the_full_jets() {
+    use crate::vehicle::ENGINE_ALPHA;
+    let mut n = 0;
+    for model in [
+        FIT,
+        TABLE,
+        GhameAero {
+            cl0_factor: 1.1,
+            ..FIT
+        },
+    ] {
+        for m in [0.4, 1.1, 1.9, 2.0, 3.7, 5.0, 9.7, 15.3, 24.0] {
+            for a in [-3.0, -1.2, 0.0, 3.0, 6.5, 8.8, 14.0, 21.0] {
+                let full = model.coefficients(m, rad(a)).unwrap();
+                let [ca, cn] = model.axial_normal_in_alpha(m, rad(a)).unwrap();
+                assert_eq!(ca, full.ca.section(1), "CA at M {m}, alpha {a}");
+                assert_eq!(cn, full.cn.section(1), "CN at M {m}, alpha {a}");
+                n += 1;
+            }
+        }
+        assert!(model.axial_normal_in_alpha(25.0, 0.1).is_err());
+        assert!(model.axial_normal_in_alpha(5.0, f64::NAN).is_err());
+    }
+    let eng_disp = GhameEngine {
+        thrust_factor: 0.9,
+        ..ENG_FIT
+    };
+    for model in [ENG_FIT, ENG_TABLE, eng_disp] {
+        for m in [0.5, 1.9, 3.0, 7.2, 12.0, 24.0] {
+            for a in [-3.0, 1.0, 5.5, 20.0] {
+                for p in [0.0, 0.2, 1.0, 1.7, 2.0] {
+                    let (rho, vr) = (3.1e-5, 340.0 * m);
+                    let full = model.sample(rho, vr, m, rad(a), p).unwrap();
+                    let [t, f] = model.thrust_flow_in_alpha(rho, vr, m, rad(a), p).unwrap();
+                    assert_eq!(t, full.thrust_lbf.section(ENGINE_ALPHA), "T at M {m}");
+                    assert_eq!(
+                        f,
+                        full.fuel_flow_slug_s.section(ENGINE_ALPHA),
+                        "mdot at M {m}"
+                    );
+                    n += 1;
+                }
+            }
+        }
+        assert!(model
+            .thrust_flow_in_alpha(-1e-5, 3000.0, 5.0, 0.1, 1.0)
+            .is_err());
+        assert!(model
+            .thrust_flow_in_alpha(1e-5, 3000.0, 5.0, 0.1, 2.5)
+            .is_err());
+    }
+    assert_eq!(n, 3 * 72 + 3 * 120);
+}
+
 #[test]
 fn fit_is_held_below_mach_2_and_continuous_there() {
     let at2 = FIT.coefficient_values(2.0, rad(5.0)).unwrap();
