@@ -54,6 +54,20 @@ impl<const N: usize> Jet<N> {
         }
     }
 
+    /// A jet in `K <= N` variables as one in `N`: the same value and partials in the first `K`,
+    /// zero in the others. Every operation computes each partial from the same partials of
+    /// its operands, so padding after the fact gives the entries computing in `N` would.
+    pub fn embed<const K: usize>(j: &Jet<K>) -> Self {
+        let mut out = Self::constant(j.v);
+        for i in 0..K.min(N) {
+            out.g[i] = j.g[i];
+            for k in 0..K.min(N) {
+                out.h[i][k] = j.h[i][k];
+            }
+        }
+        out
+    }
+
     /// Applies a scalar function with value `f0`, first derivative `f1` and second derivative
     /// `f2` at `self.v` (second-order chain rule).
     #[inline]

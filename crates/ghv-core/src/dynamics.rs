@@ -281,12 +281,17 @@ pub fn flight_condition<S: Scalar>(
         mach: vr_ft / a_snd,
         // Eq. (4.64): dynamic pressure (psf).
         qbar: rho * vr_ft * vr_ft * 0.5,
-        // Forces in g's of the current weight: the dimensional forces over m m0 G0.
-        inv_w: S::cst(1.0) / (m * env.scales.weight0_lb),
+        inv_w: inverse_weight(env, m),
         grav: S::cst(-1.0) / (rn * rn * rn),
         density: atm.density,
         speed_of_sound_ft_s: atm.speed_of_sound,
     })
+}
+
+/// 1 / (m m0 G0): forces in g's of the current weight are the dimensional forces over m m0 G0.
+#[inline(always)]
+pub fn inverse_weight<S: Scalar>(env: &Environment, m: S) -> S {
+    S::cst(1.0) / (m * env.scales.weight0_lb)
 }
 
 /// The model outputs one evaluation needs: axial and normal coefficients, thrust (lbf) and fuel

@@ -59,7 +59,9 @@ mod stored_seed;
 mod workspace;
 
 use crate::ad::{v3, Dual, Jet};
-use crate::dynamics::{state_derivative, Control, Environment, Models};
+use crate::dynamics::{
+    flight_condition, forces, inverse_weight, rates, state_derivative, Control, Environment, Models,
+};
 use crate::Error;
 use nalgebra::SVector;
 
@@ -207,12 +209,18 @@ pub fn point_derivs(
     p: &[f64; 7],
     u: &Control<f64>,
 ) -> Result<PointDerivs, Error> {
-    let xs: [Jet<9>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+    Error::finite("roll", u.roll)?;
+    // The flight condition depends on (r, V) alone but for the weight: its jets are computed
+    // in those six variables and padded to nine (the same entries; half the work).
+    let x6: [Jet<6>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+    let mut c = flight_condition(&a.models, &a.env, &x6)?.map(|s| Jet::<9>::embed(&s));
+    c.inv_w = inverse_weight(&a.env, Jet::<9>::variable(x[6], 6));
     let us = Control {
         alpha: Jet::<9>::variable(u.alpha, 7),
         roll: Jet::<9>::variable(u.roll, 8),
     };
-    let (f, _) = state_derivative(&a.models, &a.env, &xs, &us, a.settings.throttle)?;
+    let forces = forces(&a.models, &c, us.alpha, a.settings.throttle)?;
+    let f = rates(&a.env, a.models.aero.reference_area_ft2(), &c, &us, &forces);
     let mut d = PointDerivs {
         f: [0.0; 7],
         fx: [[0.0; 7]; 7],

@@ -272,51 +272,136 @@ fn optimal_control_is_the_global_maximizer_of_h() {
 /// alpha and in (alpha, roll) against `hamiltonian` over jets with the state held constant, the
 /// roll against the relative-velocity frame computed afresh; over random points of the ascent
 /// (winds, rotating Earth, both model sources, regularized or not).
-#[test]
-fn cached_hamiltonian_equals_the_full_one() {
-    use crate::ad::Jet;
-    use crate::vehicle::ModelSource;
-    let mut fx = Fixture::new();
-    let mut seed = 0x5EED_u64;
-    let mut uniform = |lo: f64, hi: f64| {
+/// A seeded uniform draw on `[lo, hi)` (LCG: reproducible, no dependency).
+fn lcg(seed: u64) -> impl FnMut(f64, f64) -> f64 {
+    let mut seed = seed;
+    move |lo: f64, hi: f64| {
         seed = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// A random point over and beyond the flight envelope for case number `case`: the model
+/// source (fits, every fourth the tables), Earth rotation (off every fifth), the state,
+/// costates and throttle, regularized every third.
+fn random_point(
+    fx: &mut Fixture,
+    uniform: &mut impl FnMut(f64, f64) -> f64,
+    case: usize,
+) -> (Environment, [f64; 7], [f64; 7], OcpSettings) {
+    use crate::vehicle::ModelSource;
+    let source = if case % 4 == 3 {
+        ModelSource::Table
+    } else {
+        ModelSource::Fit
     };
+    fx.aero.source = source;
+    fx.eng.source = source;
+    let env = Environment::new(uniform(240_000.0, 300_000.0), case % 5 != 4);
+    let r = frames::position(
+        1.0 + uniform(60_000.0, 200_000.0) / R0_FT,
+        uniform(-60.0, 60.0) * D,
+        uniform(-180.0, 180.0) * D,
+    );
+    let speed = env.scales.speed(uniform(4_000.0, 17_000.0));
+    let v = frames::velocity(
+        &r,
+        speed,
+        uniform(-5.0, 15.0) * D,
+        uniform(-90.0, 180.0) * D,
+    )
+    .unwrap();
+    let x = [r[0], r[1], r[2], v[0], v[1], v[2], uniform(0.6, 1.0)];
+    let p: [f64; 7] = core::array::from_fn(|_| uniform(-4.0, 4.0));
+    let mut settings = OcpSettings {
+        throttle: uniform(0.0, 2.0),
+        ..OcpSettings::default()
+    };
+    if case % 3 == 1 {
+        settings.eps_alpha = uniform(0.0, 1.0);
+        settings.alpha_ref = uniform(0.0, 0.15);
+        settings.eps_roll = uniform(0.0, 1.0);
+        settings.roll_ref = uniform(-3.0, 3.0);
+    }
+    (env, x, p, settings)
+}
+
+#[test]
+fn point_derivs_equal_the_full_jets() {
+    // The (r, V) condition computed in six variables and padded must give every entry that
+    // the whole evaluation in nine gives: the same operations on the same partials.
+    use crate::ad::Jet;
+    let mut fx = Fixture::new();
+    let mut uniform = lcg(0xD1FF);
+    for case in 0..300 {
+        let (env, x, p, settings) = random_point(&mut fx, &mut uniform, case);
+        let mut a = ascent(fx.models(), env, x);
+        a.settings = settings;
+        let u = Control {
+            alpha: uniform(-3.0, 21.0) * D,
+            roll: uniform(-4.0, 4.0),
+        };
+        let d = point_derivs(&a, &x, &p, &u).unwrap();
+        let xs: [Jet<9>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+        let us = Control {
+            alpha: Jet::<9>::variable(u.alpha, 7),
+            roll: Jet::<9>::variable(u.roll, 8),
+        };
+        let (f, _) = state_derivative(&a.models, &env, &xs, &us, settings.throttle).unwrap();
+        for i in 0..7 {
+            assert_eq!(d.f[i], f[i].v, "f_{i} at case {case}");
+            for k in 0..7 {
+                assert_eq!(d.fx[i][k], f[i].g[k], "df_{i}/dx_{k} at case {case}");
+            }
+            for l in 0..2 {
+                assert_eq!(d.fu[i][l], f[i].g[7 + l], "df_{i}/du_{l} at case {case}");
+            }
+        }
+        // The Hessian of H, summed in the same order as `point_derivs` sums it.
+        for k in 0..9 {
+            for l in 0..9 {
+                let mut h = 0.0;
+                for i in 0..7 {
+                    h += p[i] * f[i].h[k][l];
+                }
+                let got = match (k < 7, l < 7) {
+                    (true, true) => d.hxx[k][l],
+                    (true, false) => d.hxu[k][l - 7],
+                    (false, true) => continue,
+                    (false, false) => {
+                        // The regularization's own second derivative, as subtracted there.
+                        if k == l {
+                            h -= [settings.eps_alpha, settings.eps_roll][k - 7];
+                        }
+                        d.huu[k - 7][l - 7]
+                    }
+                };
+                assert_eq!(got, h, "d2H/dy_{k}dy_{l} at case {case}");
+            }
+        }
+    }
+    // A non-finite control is refused, as the full evaluation refuses it.
+    let (env, x, p, _) = random_point(&mut fx, &mut uniform, 0);
+    let a = ascent(fx.models(), env, x);
+    let bad = Control {
+        alpha: 0.05,
+        roll: f64::NAN,
+    };
+    assert!(point_derivs(&a, &x, &p, &bad).is_err());
+}
+
+#[test]
+fn cached_hamiltonian_equals_the_full_one() {
+    use crate::ad::Jet;
+    let mut fx = Fixture::new();
+    let mut uniform = lcg(0x5EED);
     let mut n = 0;
     for case in 0..400 {
-        let source = if case % 4 == 3 {
-            ModelSource::Table
-        } else {
-            ModelSource::Fit
-        };
-        fx.aero.source = source;
-        fx.eng.source = source;
-        let env = Environment::new(uniform(240_000.0, 300_000.0), case % 5 != 4);
-        let r = frames::position(
-            1.0 + uniform(60_000.0, 200_000.0) / R0_FT,
-            uniform(-60.0, 60.0) * D,
-            uniform(-180.0, 180.0) * D,
-        );
-        let speed = env.scales.speed(uniform(4_000.0, 17_000.0));
-        let v = frames::velocity(
-            &r,
-            speed,
-            uniform(-5.0, 15.0) * D,
-            uniform(-90.0, 180.0) * D,
-        )
-        .unwrap();
-        let x = [r[0], r[1], r[2], v[0], v[1], v[2], uniform(0.6, 1.0)];
-        let p: [f64; 7] = core::array::from_fn(|_| uniform(-4.0, 4.0));
-        let mut settings = OcpSettings::default();
-        settings.throttle = uniform(0.0, 2.0);
-        if case % 3 == 1 {
-            settings.eps_alpha = uniform(0.0, 1.0);
-            settings.alpha_ref = uniform(0.0, 0.15);
-            settings.eps_roll = uniform(0.0, 1.0);
-            settings.roll_ref = uniform(-3.0, 3.0);
-        }
+        let (env, x, p, settings) = random_point(&mut fx, &mut uniform, case);
+        let r = [x[0], x[1], x[2]];
+        let v = [x[3], x[4], x[5]];
         let models = fx.models();
         let hz = HamiltonianAt::new(&models, &env, &settings, &x, &p).unwrap();
         // The roll: the frame afresh, as `pv_roll` computed it before the cache.
