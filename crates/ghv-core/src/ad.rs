@@ -316,6 +316,8 @@ pub trait Scalar:
 {
     /// False for plain values: models may then skip computing their partials.
     const HAS_DERIVATIVES: bool = true;
+    /// False where only first partials are carried: models may then skip their second ones.
+    const SECOND_ORDER: bool = true;
     /// A constant.
     fn cst(v: f64) -> Self;
     /// The value without derivatives.
@@ -336,6 +338,7 @@ pub trait Scalar:
 
 impl Scalar for f64 {
     const HAS_DERIVATIVES: bool = false;
+    const SECOND_ORDER: bool = false;
     #[inline]
     fn cst(v: f64) -> Self {
         v
@@ -466,6 +469,15 @@ pub struct Dual<const N: usize> {
 }
 
 impl<const N: usize> Dual<N> {
+    /// The same value and first partials as a jet, its second partials zero.
+    pub fn to_jet(&self) -> Jet<N> {
+        Jet {
+            v: self.v,
+            g: self.g,
+            h: [[0.0; N]; N],
+        }
+    }
+
     /// A constant.
     pub const fn constant(v: f64) -> Self {
         Self { v, g: [0.0; N] }
@@ -585,6 +597,7 @@ impl<const N: usize> Div<f64> for Dual<N> {
 }
 
 impl<const N: usize> Scalar for Dual<N> {
+    const SECOND_ORDER: bool = false;
     #[inline]
     fn cst(v: f64) -> Self {
         Dual::constant(v)

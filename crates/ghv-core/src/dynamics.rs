@@ -319,14 +319,23 @@ pub fn forces<S: Scalar>(
 ) -> Result<Forces<S>, Error> {
     let (rho, vr_ft, mach) = (c.rho, c.vr_ft, c.mach);
     if S::HAS_DERIVATIVES {
-        let aero = models.aero.coefficients(mach.value(), alpha.value())?;
-        let eng = models.engine.sample(
-            rho.value(),
-            vr_ft.value(),
-            mach.value(),
-            alpha.value(),
-            throttle,
-        )?;
+        let (m, a) = (mach.value(), alpha.value());
+        // First-order scalars ask the models for first partials only.
+        let (aero, eng) = if S::SECOND_ORDER {
+            (
+                models.aero.coefficients(m, a)?,
+                models
+                    .engine
+                    .sample(rho.value(), vr_ft.value(), m, a, throttle)?,
+            )
+        } else {
+            (
+                models.aero.coefficients_first_order(m, a)?,
+                models
+                    .engine
+                    .sample_first_order(rho.value(), vr_ft.value(), m, a, throttle)?,
+            )
+        };
         let e_in = [rho, vr_ft, mach, alpha];
         Ok(Forces {
             ca: S::lift(&aero.ca, &[mach, alpha]),

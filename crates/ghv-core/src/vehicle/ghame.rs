@@ -50,7 +50,7 @@ use super::ghame_data as data;
 use super::{
     axial_normal_generic, AeroSample, AeroValues, Aerodynamics, Engine, EngineSample, EngineValues,
 };
-use crate::ad::{Jet, Scalar};
+use crate::ad::{Dual, Jet, Scalar};
 use crate::units::{DEG, G0_FT_S2};
 use crate::Error;
 
@@ -396,6 +396,16 @@ impl Aerodynamics for GhameAero {
         Ok(AeroSample { cl, cd, ca, cn })
     }
 
+    fn coefficients_first_order(&self, mach: f64, alpha_rad: f64) -> Result<AeroSample, Error> {
+        let (m, a) = self.check(mach, alpha_rad)?;
+        // First-order duals run the jets' first-order formulas: the same values and gradients
+        // as `coefficients` bit for bit (test `reduced_samples_equal_the_full_jets`).
+        let [cl, cd, ca, cn] = self
+            .eval(Dual::<2>::variable(m, 0), Dual::<2>::variable(a, 1))
+            .map(|d| d.to_jet());
+        Ok(AeroSample { cl, cd, ca, cn })
+    }
+
     fn coefficient_values(&self, mach: f64, alpha_rad: f64) -> Result<AeroValues, Error> {
         let (m, a) = self.check(mach, alpha_rad)?;
         let [cl, cd, ca, cn] = self.eval(m, a);
@@ -405,7 +415,7 @@ impl Aerodynamics for GhameAero {
     fn axial_normal_in_alpha(&self, mach: f64, alpha_rad: f64) -> Result<[Jet<1>; 2], Error> {
         let (m, a) = self.check(mach, alpha_rad)?;
         // Forward jets carry each variable's partials independently: these equal the alpha
-        // sections of `coefficients` bit for bit (test `alpha_sections_equal_the_full_jets`).
+        // sections of `coefficients` bit for bit (test `reduced_samples_equal_the_full_jets`).
         let [_, _, ca, cn] = self.eval(Jet::<1>::constant(m), Jet::<1>::variable(a, 0));
         Ok([ca, cn])
     }
@@ -537,6 +547,42 @@ impl Engine for GhameEngine {
         let (thrust_lbf, thrust_dthrottle) = split_throttle(&t);
         let (isp_s, isp_dthrottle) = split_throttle(&isp);
         let (fuel_flow_slug_s, fuel_flow_dthrottle) = split_throttle(&mdot);
+        Ok(EngineSample {
+            thrust_lbf,
+            isp_s,
+            fuel_flow_slug_s,
+            thrust_dthrottle,
+            isp_dthrottle,
+            fuel_flow_dthrottle,
+        })
+    }
+
+    fn sample_first_order(
+        &self,
+        density_slug_ft3: f64,
+        relative_speed_ft_s: f64,
+        mach: f64,
+        alpha_rad: f64,
+        throttle: f64,
+    ) -> Result<EngineSample, Error> {
+        let x = self.check(
+            density_slug_ft3,
+            relative_speed_ft_s,
+            mach,
+            alpha_rad,
+            throttle,
+        )?;
+        // As `sample`, over first-order duals (see `coefficients_first_order`).
+        let v = |i: usize| Dual::<5>::variable(x[i], i);
+        let [t, isp, mdot] = self.eval(v(0), v(1), v(2), v(3), v(4));
+        let split = |d: &Dual<5>| {
+            let mut j = Jet::<4>::constant(d.v);
+            j.g.copy_from_slice(&d.g[..4]);
+            (j, d.g[4])
+        };
+        let (thrust_lbf, thrust_dthrottle) = split(&t);
+        let (isp_s, isp_dthrottle) = split(&isp);
+        let (fuel_flow_slug_s, fuel_flow_dthrottle) = split(&mdot);
         Ok(EngineSample {
             thrust_lbf,
             isp_s,

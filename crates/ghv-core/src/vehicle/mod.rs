@@ -75,6 +75,12 @@ pub trait Aerodynamics {
     /// Coefficients with first and second partials in (Mach, alpha [rad]), in that order.
     fn coefficients(&self, mach: f64, alpha_rad: f64) -> Result<AeroSample, Error>;
 
+    /// [`Self::coefficients`] for callers that use first partials only: the same values and
+    /// first partials, the second partials may be left zero (defaults to the full sample).
+    fn coefficients_first_order(&self, mach: f64, alpha_rad: f64) -> Result<AeroSample, Error> {
+        self.coefficients(mach, alpha_rad)
+    }
+
     /// Coefficient values only (the fast path; defaults to the values of [`Self::coefficients`]).
     fn coefficient_values(&self, mach: f64, alpha_rad: f64) -> Result<AeroValues, Error> {
         self.coefficients(mach, alpha_rad).map(|s| s.values())
@@ -160,6 +166,25 @@ pub trait Engine {
         alpha_rad: f64,
         throttle: f64,
     ) -> Result<EngineSample, Error>;
+
+    /// [`Self::sample`] for callers that use first partials only: the same values and first
+    /// partials, the second partials may be left zero (defaults to the full sample).
+    fn sample_first_order(
+        &self,
+        density_slug_ft3: f64,
+        relative_speed_ft_s: f64,
+        mach: f64,
+        alpha_rad: f64,
+        throttle: f64,
+    ) -> Result<EngineSample, Error> {
+        self.sample(
+            density_slug_ft3,
+            relative_speed_ft_s,
+            mach,
+            alpha_rad,
+            throttle,
+        )
+    }
 
     /// Values only (the fast path; defaults to the values of [`Self::sample`]).
     fn values(

@@ -475,8 +475,13 @@ fn fast_path_equals_jet_values_bit_for_bit() {
 /// across the envelope, below the fit's Mach floor and at zero throttle; and bad input is
 /// refused the same way.
 #[test]
-fn alpha_sections_equal_the_full_jets() {
+fn reduced_samples_equal_the_full_jets() {
     use crate::vehicle::ENGINE_ALPHA;
+    // The first-order samples: the full jets' values and gradients, bit for bit.
+    fn first_order<const K: usize>(reduced: &Jet<K>, full: &Jet<K>, what: &str) {
+        assert_eq!((reduced.v, reduced.g), (full.v, full.g), "{what}");
+        assert_eq!(reduced.h, [[0.0; K]; K], "{what}: second partials");
+    }
     let mut n = 0;
     for model in [
         FIT,
@@ -492,11 +497,19 @@ fn alpha_sections_equal_the_full_jets() {
                 let [ca, cn] = model.axial_normal_in_alpha(m, rad(a)).unwrap();
                 assert_eq!(ca, full.ca.section(1), "CA at M {m}, alpha {a}");
                 assert_eq!(cn, full.cn.section(1), "CN at M {m}, alpha {a}");
+                let first = model.coefficients_first_order(m, rad(a)).unwrap();
+                for (r, f) in [(first.cl, full.cl), (first.cd, full.cd)] {
+                    first_order(&r, &f, &format!("CL/CD at M {m}, alpha {a}"));
+                }
+                for (r, f) in [(first.ca, full.ca), (first.cn, full.cn)] {
+                    first_order(&r, &f, &format!("CA/CN at M {m}, alpha {a}"));
+                }
                 n += 1;
             }
         }
         assert!(model.axial_normal_in_alpha(25.0, 0.1).is_err());
         assert!(model.axial_normal_in_alpha(5.0, f64::NAN).is_err());
+        assert!(model.coefficients_first_order(0.1, 0.1).is_err());
     }
     let eng_disp = GhameEngine {
         thrust_factor: 0.9,
@@ -515,6 +528,27 @@ fn alpha_sections_equal_the_full_jets() {
                         full.fuel_flow_slug_s.section(ENGINE_ALPHA),
                         "mdot at M {m}"
                     );
+                    let first = model.sample_first_order(rho, vr, m, rad(a), p).unwrap();
+                    first_order(&first.thrust_lbf, &full.thrust_lbf, &format!("T at M {m}"));
+                    first_order(&first.isp_s, &full.isp_s, &format!("Isp at M {m}"));
+                    first_order(
+                        &first.fuel_flow_slug_s,
+                        &full.fuel_flow_slug_s,
+                        &format!("mdot at M {m}"),
+                    );
+                    assert_eq!(
+                        [
+                            first.thrust_dthrottle,
+                            first.isp_dthrottle,
+                            first.fuel_flow_dthrottle
+                        ],
+                        [
+                            full.thrust_dthrottle,
+                            full.isp_dthrottle,
+                            full.fuel_flow_dthrottle
+                        ],
+                        "throttle partials at M {m}"
+                    );
                     n += 1;
                 }
             }
@@ -524,6 +558,9 @@ fn alpha_sections_equal_the_full_jets() {
             .is_err());
         assert!(model
             .thrust_flow_in_alpha(1e-5, 3000.0, 5.0, 0.1, 2.5)
+            .is_err());
+        assert!(model
+            .sample_first_order(1e-5, 3000.0, 5.0, f64::INFINITY, 1.0)
             .is_err());
     }
     assert_eq!(n, 3 * 72 + 3 * 120);
