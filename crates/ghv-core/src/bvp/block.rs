@@ -121,11 +121,22 @@ impl<const N: usize> Rows<N> {
     }
 }
 
+/// `max(m, |v|)`, ignoring a NaN `v` as `fmax` does (a compare, not a libm call).
+#[inline(always)]
+fn max_abs(m: f64, v: f64) -> f64 {
+    let a = libm::fabs(v);
+    if a > m {
+        a
+    } else {
+        m
+    }
+}
+
 /// Largest absolute entry of column `j` over rows `0..rows` of a window accessor.
 fn col_max(rows: usize, j: usize, get: impl Fn(usize, usize) -> f64) -> f64 {
     let mut m = 0.0_f64;
     for r in 0..rows {
-        m = libm::fmax(m, libm::fabs(get(r, j)));
+        m = max_abs(m, get(r, j));
     }
     m
 }
@@ -192,11 +203,14 @@ impl<const N: usize> RowWindow<N> {
         }
     }
 
-    fn load(st: &Stage<N>, nl: usize) -> Self {
-        let mut w = Self {
-            l: [[[0.0; N]; N]; 2],
-            r: [[[0.0; N]; N]; 2],
-        };
+    const ZERO: Self = Self {
+        l: [[[0.0; N]; N]; 2],
+        r: [[[0.0; N]; N]; 2],
+    };
+
+    /// Loads window `st` (rows `nl..N` of block 0 are not part of it and keep what they held).
+    fn load(&mut self, st: &Stage<N>, nl: usize) {
+        let w = self;
         for c in 0..N {
             let (tl, tr) = (col(&st.tl, c), col(&st.tr, c));
             let (bl, br) = (col(&st.bl, c), col(&st.br, c));
@@ -209,7 +223,6 @@ impl<const N: usize> RowWindow<N> {
                 w.r[1][r][c] = br[r];
             }
         }
-        w
     }
 
     fn store(&self, st: &mut Stage<N>, nl: usize) {
@@ -246,25 +259,35 @@ pub(crate) fn factor<const N: usize>(
     let m = stages.len();
     let rows = nl + N;
     stages[0].tr = zm();
+    // One window buffer for all windows (zeroed once, not per window).
+    let mut w = RowWindow::<N>::ZERO;
     for k in 0..m {
         let st = &mut stages[k];
-        let mut w = RowWindow::<N>::load(st, nl);
+        w.load(st, nl);
         // Column scales of node k's columns (rows in order, as `col_max` takes them).
         let mut scale = [0.0_f64; N];
         for r in 0..rows {
             for (s, &v) in scale.iter_mut().zip(w.left(nl, r)) {
-                *s = libm::fmax(*s, libm::fabs(v));
+                *s = max_abs(*s, v);
             }
         }
         for j in 0..N {
-            // Partial pivoting over the window rows not yet used.
+            // Partial pivoting over the window rows not yet used (in row order: the first of
+            // equal magnitudes wins), the top block's rows then the bottom block's.
             let mut p = j;
             let mut best = libm::fabs(w.left(nl, j)[j]);
-            for r in j + 1..rows {
-                let v = libm::fabs(w.left(nl, r)[j]);
+            for r in j + 1..nl {
+                let v = libm::fabs(w.l[0][r][j]);
                 if v > best {
                     best = v;
                     p = r;
+                }
+            }
+            for r in (j + 1).max(nl) - nl..N {
+                let v = libm::fabs(w.l[1][r][j]);
+                if v > best {
+                    best = v;
+                    p = nl + r;
                 }
             }
             st.piv[j] = p;
@@ -277,17 +300,22 @@ pub(crate) fn factor<const N: usize>(
             let pl = w.l[bj][rj];
             let pr = w.r[bj][rj];
             let inv = 1.0 / pivot;
-            for i in j + 1..rows {
-                let (b, ri) = RowWindow::<N>::at(nl, i);
-                let row = &mut w.l[b][ri];
-                let l = row[j] * inv;
-                row[j] = l;
-                if l != 0.0 {
-                    for (a, &q) in row[j + 1..].iter_mut().zip(&pl[j + 1..]) {
-                        *a -= l * q;
-                    }
-                    for (a, &q) in w.r[b][ri].iter_mut().zip(&pr) {
-                        *a -= l * q;
+            // Rows below the pivot, each updated on its own: the top block's rows j+1..nl,
+            // then the bottom block's.
+            let first = [(j + 1).min(nl), (j + 1).max(nl) - nl];
+            let last = [nl, N];
+            for b in 0..2 {
+                for ri in first[b]..last[b] {
+                    let row = &mut w.l[b][ri];
+                    let l = row[j] * inv;
+                    row[j] = l;
+                    if l != 0.0 {
+                        for (a, &q) in row[j + 1..].iter_mut().zip(&pl[j + 1..]) {
+                            *a -= l * q;
+                        }
+                        for (a, &q) in w.r[b][ri].iter_mut().zip(&pr) {
+                            *a -= l * q;
+                        }
                     }
                 }
             }
@@ -373,13 +401,14 @@ pub(crate) fn solve<const N: usize>(
             if wj != 0.0 {
                 // Rows j+1..rows: top rows t0..nl, bottom rows b0..N (column j is contiguous).
                 let (t0, b0) = ((j + 1).min(nl), (j + 1).max(nl) - nl);
-                let ct = col(&st.tl, j);
-                for i in t0..nl {
-                    w.t[i] -= ct[i] * wj;
+                // Over slices: each entry's update is independent, so this vectorizes.
+                let ct = &col(&st.tl, j)[t0..nl];
+                for (t, &c) in w.t.as_mut_slice()[t0..nl].iter_mut().zip(ct) {
+                    *t -= c * wj;
                 }
-                let cb = col(&st.bl, j);
-                for i in b0..N {
-                    w.b[i] -= cb[i] * wj;
+                let cb = &col(&st.bl, j)[b0..N];
+                for (b, &c) in w.b.as_mut_slice()[b0..N].iter_mut().zip(cb) {
+                    *b -= c * wj;
                 }
             }
         }
@@ -432,12 +461,13 @@ pub(crate) fn solve<const N: usize>(
         // rest `br`'s first N - nl rows.
         let mut s = [0.0_f64; N];
         for (c, &nc) in next.iter().enumerate() {
-            let (ct, cb) = (col(&st.tr, c), col(&st.br, c));
-            for r in 0..nl {
-                s[r] += ct[r] * nc;
+            let (ct, cb) = (&col(&st.tr, c)[..nl], &col(&st.br, c)[..N - nl]);
+            let (s_top, s_bottom) = s.split_at_mut(nl);
+            for (sr, &a) in s_top.iter_mut().zip(ct) {
+                *sr += a * nc;
             }
-            for r in nl..N {
-                s[r] += cb[r - nl] * nc;
+            for (sr, &a) in s_bottom.iter_mut().zip(cb) {
+                *sr += a * nc;
             }
         }
         for r in 0..N {

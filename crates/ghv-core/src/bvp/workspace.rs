@@ -211,25 +211,33 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         for k in 0..m {
             let t = self.t0 + (k as f64 + 0.5) * h;
             let ymid = (y[k] + y[k + 1]) * 0.5;
-            f.fill(0.0);
+            // Zeroed over the slices (nalgebra's `fill` iterates entry by entry).
+            f.as_mut_slice().fill(0.0);
             *calls += 1;
             if jac {
-                j.fill(0.0);
+                j.as_mut_slice().fill(0.0);
                 if at_last {
                     problem.rhs_jacobian_at_last_rhs(k, t, &ymid, &mut f, &mut j)
                 } else {
                     problem.rhs_jacobian(k, t, &ymid, &mut f, &mut j)
                 }
                 .map_err(EvalFail::Problem)?;
-                if j.iter().any(|v| !v.is_finite()) {
+                // Over the slice: nalgebra's matrix iterator costs ~30 instructions an entry.
+                if j.as_slice().iter().any(|v| !v.is_finite()) {
                     return Err(EvalFail::NonFinite);
                 }
                 // Eq. (6.17), the linearization, with the blocks of Eq. (6.18): dE_{k+1}/dy_k and
                 // dE_{k+1}/dy_{k+1} of the midpoint rule.
-                let hj = j * (0.5 * h);
+                // Entry by entry over the slices (the same operations as `-I - hJ`, `I - hJ`
+                // with hJ = J (h/2); nalgebra's matrix operators iterate several times slower).
                 let st = &mut self.stages[k];
-                st.bl = -id - hj;
-                st.br = id - hj;
+                let half_h = 0.5 * h;
+                let blocks = st.bl.as_mut_slice().iter_mut().zip(st.br.as_mut_slice());
+                for ((bl, br), (&jv, &iv)) in blocks.zip(j.as_slice().iter().zip(id.as_slice())) {
+                    let hj = jv * half_h;
+                    *bl = -iv - hj;
+                    *br = iv - hj;
+                }
             } else {
                 problem
                     .rhs(k, t, &ymid, &mut f)
