@@ -538,6 +538,8 @@ fn sensitivities(
     for (k, n) in node_vecs.iter().enumerate() {
         ws.nodes[k] = *n;
     }
+    // One factorization of the solved problem's Jacobian serves every moved problem.
+    ws.factor_linear_response(&goal.ascent(models, env.scales, settings)?)?;
     let mut out = [0.0; 11];
     for (i, &(mv, e)) in MOVES.iter().enumerate() {
         let mut dtf = [0.0; 2];

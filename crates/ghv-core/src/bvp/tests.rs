@@ -93,6 +93,42 @@ fn linear_second_order() {
     }
 }
 
+#[test]
+fn chord_step_reuses_the_factorization() {
+    // The linear problem's Jacobian does not depend on y: factored at zero nodes, a chord step
+    // from any other nodes on the grid lands on the discrete solution (one Newton step of a
+    // linear system), which the solver finds independently.
+    let m = 40;
+    let mut solved = guess(m, 0.0, 1.0, |_| V::<2>::zeros());
+    let mut ws = BvpWorkspace::<2, 512>::new_boxed();
+    assert!(ws
+        .solve(&mut Linear, 0.0, 1.0, &mut solved, &BvpSettings::default())
+        .unwrap()
+        .converged());
+    let zero = guess(m, 0.0, 1.0, |_| V::<2>::zeros());
+    let other = guess(m, 0.0, 1.0, |t| {
+        V::<2>::new(3.0 * t * t - 1.0, (5.0 * t).cos())
+    });
+    // Before a factorization there is nothing to reuse.
+    assert!(ws.chord_step(&mut Linear, 0.0, 1.0, &other).is_err());
+    ws.assemble(&mut Linear, 0.0, 1.0, &zero).unwrap();
+    ws.newton_step().unwrap();
+    ws.chord_step(&mut Linear, 0.0, 1.0, &other).unwrap();
+    let mut worst = 0.0_f64;
+    for (k, y) in other.iter().enumerate() {
+        let landed = y + ws.step(k).unwrap();
+        worst = worst.max((landed - solved[k]).amax());
+    }
+    assert!(
+        worst < 1e-12,
+        "chord step from other nodes misses by {worst:e}"
+    );
+    // Another grid is refused (the factorization belongs to this one).
+    let coarse = guess(m / 2, 0.0, 1.0, |_| V::<2>::zeros());
+    assert!(ws.chord_step(&mut Linear, 0.0, 1.0, &coarse).is_err());
+    assert!(ws.chord_step(&mut Linear, 0.0, 2.0, &other).is_err());
+}
+
 // ---------------------------------------------------------------------------------------------
 // Bratu: y'' + lambda e^y = 0, y(0) = y(1) = 0. Closed form (e.g. Ascher, Mattheij & Russell,
 // "Numerical Solution of BVPs for ODEs", 1995, Sec. 1.2):

@@ -416,6 +416,46 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         }
     }
 
+    /// After [`Self::newton_step`]: the residual of `problem` at `y` (the same grid) solved
+    /// with the factorization kept, the chord step `J0 dY = -E(Y)`; read it with
+    /// [`Self::step`]. One factorization then serves several problems near the factored one.
+    pub fn chord_step<P: BvpProblem<N>>(
+        &mut self,
+        problem: &mut P,
+        t0: f64,
+        t1: f64,
+        y: &[SVector<f64, N>],
+    ) -> Result<(), Error> {
+        let same_grid = y.len() == self.m + 1
+            && problem.n_left() == self.nl
+            && t0 == self.t0
+            && self.h == (t1 - t0) / self.m as f64;
+        if self.phase != PHASE_STEPPED || !same_grid {
+            return Err(Error::Invalid {
+                what: "BVP chord step without a factored Jacobian on this grid",
+            });
+        }
+        let mut calls = 0;
+        // A residual sweep leaves the factored blocks as they are (as the solver's chord
+        // iterations rely on).
+        match self.sweep(problem, y, false, false, &mut calls) {
+            Ok(_) => {}
+            Err(EvalFail::Problem(e)) => return Err(e),
+            Err(EvalFail::NonFinite) => {
+                return Err(Error::NonFinite {
+                    what: "BVP residual",
+                })
+            }
+        }
+        if !block::solve(&mut self.stages[..self.m], &mut self.last, self.nl) {
+            return Err(Error::NonFinite {
+                what: "BVP chord step",
+            });
+        }
+        self.phase = PHASE_STEPPED;
+        Ok(())
+    }
+
     fn factor_and_solve(&mut self) -> Result<(), FactorError> {
         let (m, nl) = (self.m, self.nl);
         // The linear system of Eq. (6.19), Eq. (6.21) and Eq. (6.23) for the Newton step.

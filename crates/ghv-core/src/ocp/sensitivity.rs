@@ -23,8 +23,9 @@
 //! H_bar = (1/M) sum_k P_mid . f_mid, vanishes, while the solver imposes H(tf) = 0 at the last
 //! node, Eq. (4.12). The two differ at O(h^2) (H_bar is 2e-4 on the 90,000 ft to 160,000 ft case,
 //! where it moves the initial-altitude derivative by 0.7 %), so every derivative gets
-//! H_bar dtf/dc, with dtf/dc from one linear solve of the BVP's own Newton system
-//! ([`AscentWorkspace::linear_tf_step`]): dV/dc = (explicit term above) + H_bar dtf/dc.
+//! H_bar dtf/dc, with dtf/dc from linear solves with the BVP's own Newton matrix, factored
+//! once at the solution ([`AscentWorkspace::factor_linear_response`],
+//! [`AscentWorkspace::linear_tf_step`]): dV/dc = (explicit term above) + H_bar dtf/dc.
 
 use super::problem::AscentProblem;
 use super::workspace::AscentWorkspace;
@@ -91,12 +92,23 @@ pub fn adjoint_integral<const K: usize>(
 }
 
 impl<const CAP: usize> AscentWorkspace<CAP> {
-    /// The final-time component of the Newton step of problem `a` from the current nodes (the
-    /// last solution): one linear solve J dY = -E with the Jacobian at them. For `a` a small
+    /// Assembles and factors the Jacobian of the solved problem `a` at the current nodes (the
+    /// last solution) for [`Self::linear_tf_step`].
+    pub fn factor_linear_response(&mut self, a: &Ascent<'_>) -> Result<(), Error> {
+        self.linear_response(a, true).map(|_| ())
+    }
+
+    /// The final-time component of the chord step of problem `a` from the current nodes, with
+    /// the Jacobian factored by [`Self::factor_linear_response`]: J0 dY = -E_a. For `a` a small
     /// change of the solved problem this is the first-order change of tf (the central
-    /// difference of two such steps cancels the solution's own residual). The nodes and the
-    /// controls are left as they were; the BVP workspace holds the step.
+    /// difference of two such steps cancels the solution's own residual; J0 in place of the
+    /// moved problem's Jacobian changes it at second order). The nodes and the controls are left
+    /// as they were; the BVP workspace holds the step.
     pub fn linear_tf_step(&mut self, a: &Ascent<'_>) -> Result<f64, Error> {
+        self.linear_response(a, false)
+    }
+
+    fn linear_response(&mut self, a: &Ascent<'_>, factor: bool) -> Result<f64, Error> {
         a.validate()?;
         let m = self.m;
         if m == 0 || m >= CAP {
@@ -113,10 +125,14 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             controls: &mut self.controls[..=m],
             reference: &self.reference[..=m],
         };
-        let r = self
-            .bvp
-            .assemble(&mut prob, 0.0, 1.0, &self.nodes[..=m])
-            .and_then(|_| self.bvp.newton_step());
+        let nodes = &self.nodes[..=m];
+        let r = if factor {
+            self.bvp
+                .assemble(&mut prob, 0.0, 1.0, nodes)
+                .and_then(|_| self.bvp.newton_step())
+        } else {
+            self.bvp.chord_step(&mut prob, 0.0, 1.0, nodes)
+        };
         self.controls = saved;
         r?;
         self.bvp.step(0).map(|s| s[I_TF]).ok_or(Error::Invalid {
