@@ -518,6 +518,38 @@ fn split_throttle(j: &Jet<5>) -> (Jet<4>, f64) {
     (symmetric(out), j.g[4])
 }
 
+/// [`split_throttle`] for a first-order dual: (value and first partials, dT/dphi_t).
+fn split_throttle_first_order(d: &Dual<5>) -> (Jet<4>, f64) {
+    let mut j = Jet::<4>::constant(d.v);
+    j.g.copy_from_slice(&d.g[..4]);
+    (j, d.g[4])
+}
+
+impl GhameEngine {
+    /// The sample at checked inputs `x` over scalars `S` (jets or duals in the five inputs),
+    /// each output's throttle partial split off by `split`.
+    fn sample_over<S: Scalar>(
+        &self,
+        x: [f64; 5],
+        variable: fn(f64, usize) -> S,
+        split: fn(&S) -> (Jet<4>, f64),
+    ) -> EngineSample {
+        let v = |i: usize| variable(x[i], i);
+        let [t, isp, mdot] = self.eval(v(0), v(1), v(2), v(3), v(4));
+        let (thrust_lbf, thrust_dthrottle) = split(&t);
+        let (isp_s, isp_dthrottle) = split(&isp);
+        let (fuel_flow_slug_s, fuel_flow_dthrottle) = split(&mdot);
+        EngineSample {
+            thrust_lbf,
+            isp_s,
+            fuel_flow_slug_s,
+            thrust_dthrottle,
+            isp_dthrottle,
+            fuel_flow_dthrottle,
+        }
+    }
+}
+
 impl Engine for GhameEngine {
     fn max_throttle(&self) -> f64 {
         MAX_THROTTLE
@@ -542,19 +574,7 @@ impl Engine for GhameEngine {
             alpha_rad,
             throttle,
         )?;
-        let v = |i: usize| Jet::<5>::variable(x[i], i);
-        let [t, isp, mdot] = self.eval(v(0), v(1), v(2), v(3), v(4));
-        let (thrust_lbf, thrust_dthrottle) = split_throttle(&t);
-        let (isp_s, isp_dthrottle) = split_throttle(&isp);
-        let (fuel_flow_slug_s, fuel_flow_dthrottle) = split_throttle(&mdot);
-        Ok(EngineSample {
-            thrust_lbf,
-            isp_s,
-            fuel_flow_slug_s,
-            thrust_dthrottle,
-            isp_dthrottle,
-            fuel_flow_dthrottle,
-        })
+        Ok(self.sample_over(x, Jet::<5>::variable, split_throttle))
     }
 
     fn sample_first_order(
@@ -573,24 +593,7 @@ impl Engine for GhameEngine {
             throttle,
         )?;
         // As `sample`, over first-order duals (see `coefficients_first_order`).
-        let v = |i: usize| Dual::<5>::variable(x[i], i);
-        let [t, isp, mdot] = self.eval(v(0), v(1), v(2), v(3), v(4));
-        let split = |d: &Dual<5>| {
-            let mut j = Jet::<4>::constant(d.v);
-            j.g.copy_from_slice(&d.g[..4]);
-            (j, d.g[4])
-        };
-        let (thrust_lbf, thrust_dthrottle) = split(&t);
-        let (isp_s, isp_dthrottle) = split(&isp);
-        let (fuel_flow_slug_s, fuel_flow_dthrottle) = split(&mdot);
-        Ok(EngineSample {
-            thrust_lbf,
-            isp_s,
-            fuel_flow_slug_s,
-            thrust_dthrottle,
-            isp_dthrottle,
-            fuel_flow_dthrottle,
-        })
+        Ok(self.sample_over(x, Dual::<5>::variable, split_throttle_first_order))
     }
 
     fn values(
