@@ -405,8 +405,8 @@ pub fn state_derivative<S: Scalar>(
     u: &Control<S>,
     throttle: f64,
 ) -> Result<([S; 7], Aux), Error> {
-    Error::finite("mass", x[6].value())?;
     Error::finite("roll", u.roll.value())?;
+    // The mass is checked with the condition (finite and positive).
     let c = flight_condition(models, env, x)?;
     let f = forces(models, &c, u.alpha, throttle)?;
     let dx = rates(env, models.aero.reference_area_ft2(), &c, u, &f);

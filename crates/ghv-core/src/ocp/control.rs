@@ -235,19 +235,6 @@ pub fn wrap(a: f64) -> f64 {
     a
 }
 
-/// The roll that points the lift-side normal along the part of Pv normal to Vr, or `hint` if
-/// Pv is (nearly) parallel to Vr ([`HamiltonianAt::pv_roll`]).
-pub fn pv_roll(
-    models: &Models<'_>,
-    env: &Environment,
-    x: &[f64; 7],
-    p: &[f64; 7],
-    hint: f64,
-) -> Result<f64, Error> {
-    let s = OcpSettings::default();
-    Ok(HamiltonianAt::new(models, env, &s, x, p)?.pv_roll(hint))
-}
-
 /// Best alpha on one roll branch: coarse scan plus safeguarded Newton on dH/dalpha.
 ///
 /// On the branch H is Eq. (4.50) as a function of alpha; its global maximum over

@@ -1,6 +1,6 @@
 //! Checks of the necessary conditions against central differences and brute force.
 
-use super::control::{hamiltonian, optimal_control, pv_roll, HamiltonianAt};
+use super::control::{hamiltonian, optimal_control, HamiltonianAt};
 use super::*;
 use crate::atmosphere::Us76;
 use crate::dynamics::{Control, Environment, Models};
@@ -261,17 +261,15 @@ fn optimal_control_is_the_global_maximizer_of_h() {
     let h_ft = (crate::ad::v3::norm(&r) - 1.0) * R0_FT;
     let vr = crate::dynamics::air_velocity(&fx.wind, &env, &r, &[x[3], x[4], x[5]], h_ft).unwrap();
     p[3..6].copy_from_slice(&vr);
-    let roll = pv_roll(&fx.models(), &env, &x, &p, 0.25).unwrap();
+    let models = fx.models();
+    let roll = HamiltonianAt::new(&models, &env, &s, &x, &p)
+        .unwrap()
+        .pv_roll(0.25);
     assert_eq!(roll, 0.25);
     let sol = optimal_control(&fx.models(), &env, &s, &x, &p, 0.25).unwrap();
     assert!(sol.alpha.is_finite() && sol.roll.is_finite() && sol.h.is_finite());
 }
 
-/// The control search's cached H (the state-only part once per point, partials in alpha only)
-/// equals the full evaluation bit for bit: plain values against `hamiltonian::<f64>`, jets in
-/// alpha and in (alpha, roll) against `hamiltonian` over jets with the state held constant, the
-/// roll against the relative-velocity frame computed afresh; over random points of the ascent
-/// (winds, rotating Earth, both model sources, regularized or not).
 /// A seeded uniform draw on `[lo, hi)` (LCG: reproducible, no dependency).
 fn lcg(seed: u64) -> impl FnMut(f64, f64) -> f64 {
     let mut seed = seed;
@@ -392,6 +390,11 @@ fn point_derivs_equal_the_full_jets() {
     assert!(point_derivs(&a, &x, &p, &bad).is_err());
 }
 
+/// The control search's cached H (the state-only part once per point, partials in alpha only)
+/// equals the full evaluation bit for bit: plain values against `hamiltonian::<f64>`, jets in
+/// alpha and in (alpha, roll) against `hamiltonian` over jets with the state held constant, the
+/// roll against the relative-velocity frame computed afresh; over random points of the ascent
+/// (winds, rotating Earth, both model sources, regularized or not).
 #[test]
 fn cached_hamiltonian_equals_the_full_one() {
     use crate::ad::Jet;
