@@ -118,11 +118,21 @@ pub fn body_axes<S: Scalar>(
     e2: &[S; 3],
     u: &Control<S>,
 ) -> ([S; 3], [S; 3]) {
-    let (sr, cr) = (u.roll.sin(), u.roll.cos());
-    let (sa, ca) = (u.alpha.sin(), u.alpha.cos());
-    let side = v3::add(&v3::scale(e1, cr), &v3::scale(e2, sr));
-    let b = v3::add(&v3::scale(one_vr, ca), &v3::scale(&side, sa));
-    let n = v3::sub(&v3::scale(&side, ca), &v3::scale(one_vr, sa));
+    body_axes_on_side(one_vr, &roll_side(e1, e2, u.roll), u.alpha)
+}
+
+/// The unit vector 1_s normal to Vr on the lift side of a roll: cos(roll) e1 + sin(roll) e2.
+/// It depends on the roll alone, so a search over alpha at one roll computes it once.
+pub fn roll_side<S: Scalar>(e1: &[S; 3], e2: &[S; 3], roll: S) -> [S; 3] {
+    let (sr, cr) = (roll.sin(), roll.cos());
+    v3::add(&v3::scale(e1, cr), &v3::scale(e2, sr))
+}
+
+/// [`body_axes`] from the lift side [`roll_side`] of the roll.
+pub fn body_axes_on_side<S: Scalar>(one_vr: &[S; 3], side: &[S; 3], alpha: S) -> ([S; 3], [S; 3]) {
+    let (sa, ca) = (alpha.sin(), alpha.cos());
+    let b = v3::add(&v3::scale(one_vr, ca), &v3::scale(side, sa));
+    let n = v3::sub(&v3::scale(side, ca), &v3::scale(one_vr, sa));
     (b, n)
 }
 
@@ -373,13 +383,27 @@ pub fn rates<S: Scalar>(
     u: &Control<S>,
     f: &Forces<S>,
 ) -> [S; 7] {
+    let side = roll_side(&c.e1, &c.e2, u.roll);
+    rates_on_side(env, reference_area_ft2, c, &side, u.alpha, f)
+}
+
+/// [`rates`] with the roll given by its lift side [`roll_side`] (computed once per roll).
+#[inline(always)]
+pub fn rates_on_side<S: Scalar>(
+    env: &Environment,
+    reference_area_ft2: f64,
+    c: &FlightCondition<S>,
+    side: &[S; 3],
+    alpha: S,
+    f: &Forces<S>,
+) -> [S; 7] {
     // Eq. (3.21) (lbf) in g's: Eq. (3.27).
     let a_ax = c.qbar * f.ca * reference_area_ft2 * c.inv_w;
     // Eq. (3.22) (lbf) in g's: Eq. (3.28).
     let a_n = c.qbar * f.cn * reference_area_ft2 * c.inv_w;
     // Eq. (3.30); with the thrust of Eq. (5.10) this is Eq. (5.11).
     let a_t = f.thrust * c.inv_w;
-    let (b, n) = body_axes(&c.one_vr, &c.e1, &c.e2, u);
+    let (b, n) = body_axes_on_side(&c.one_vr, side, alpha);
     let mut dx = [S::cst(0.0); 7];
     for i in 0..3 {
         // Eq. (3.24).

@@ -15,8 +15,8 @@
 use super::settings::OcpSettings;
 use crate::ad::{v3, Jet, Scalar};
 use crate::dynamics::{
-    flight_condition, rates, state_derivative, Control, Environment, FlightCondition, Forces,
-    Models,
+    flight_condition, rates, rates_on_side, roll_side, state_derivative, Control, Environment,
+    FlightCondition, Forces, Models,
 };
 use crate::Error;
 use core::f64::consts::PI;
@@ -145,21 +145,74 @@ impl<'a> HamiltonianAt<'a> {
 
     /// H at (alpha, roll), plain value.
     pub fn value(&self, alpha: f64, roll: f64) -> Result<f64, Error> {
+        let br = self.branch(roll)?;
+        self.value_on(&br, alpha, &self.plain_forces(alpha)?)
+    }
+
+    /// One roll branch at this point: its lift side in both roundings, for a search in alpha.
+    pub fn branch(&self, roll: f64) -> Result<Branch, Error> {
         Error::finite("roll", roll)?;
+        let e = |v: &[f64; 3]| v.map(Jet::<1>::constant);
+        Ok(Branch {
+            roll,
+            side: roll_side(&self.plain.e1, &self.plain.e2, roll),
+            // As `jet::<1>` rounds it: the roll a constant jet (index 1 is past the jet).
+            side_jet: roll_side(&e(&self.jet.e1), &e(&self.jet.e2), Jet::variable(roll, 1)),
+        })
+    }
+
+    /// The model outputs at `alpha` (plain values; the same on every roll branch).
+    pub fn plain_forces(&self, alpha: f64) -> Result<Forces<f64>, Error> {
         let c = &self.plain;
-        let u = Control { alpha, roll };
         let aero = self.models.aero.coefficient_values(c.mach, alpha)?;
         let eng = self
             .models
             .engine
             .values(c.rho, c.vr_ft, c.mach, alpha, self.s.throttle)?;
-        let f = Forces {
+        Ok(Forces {
             ca: aero.ca,
             cn: aero.cn,
             thrust: eng.thrust_lbf,
             flow: eng.fuel_flow_slug_s,
+        })
+    }
+
+    /// H at `alpha` on branch `br` from the model outputs `f` there ([`Self::plain_forces`]):
+    /// [`Self::value`] bit for bit.
+    pub fn value_on(&self, br: &Branch, alpha: f64, f: &Forces<f64>) -> Result<f64, Error> {
+        let u = Control {
+            alpha,
+            roll: br.roll,
         };
-        let dx = rates(self.env, self.models.aero.reference_area_ft2(), c, &u, &f);
+        let area = self.models.aero.reference_area_ft2();
+        let dx = rates_on_side(self.env, area, &self.plain, &br.side, alpha, f);
+        Ok(regularized_h(self.s, &dx, self.p, &u))
+    }
+
+    /// H with its derivatives in alpha on branch `br`: [`Self::jet`] for `K = 1` bit for bit.
+    pub fn jet_on(&self, br: &Branch, alpha: f64) -> Result<Jet<1>, Error> {
+        let j = &self.jet;
+        let c = j.map(Jet::<1>::constant);
+        let u = Control {
+            alpha: Jet::<1>::variable(alpha, 0),
+            roll: Jet::<1>::variable(br.roll, 1),
+        };
+        let [ca, cn] = self.models.aero.axial_normal_in_alpha(j.mach, alpha)?;
+        let [thrust, flow] = self.models.engine.thrust_flow_in_alpha(
+            j.rho,
+            j.vr_ft,
+            j.mach,
+            alpha,
+            self.s.throttle,
+        )?;
+        let f = Forces {
+            ca,
+            cn,
+            thrust,
+            flow,
+        };
+        let area = self.models.aero.reference_area_ft2();
+        let dx = rates_on_side(self.env, area, &c, &br.side_jet, u.alpha, &f);
         Ok(regularized_h(self.s, &dx, self.p, &u))
     }
 
@@ -211,6 +264,18 @@ impl<'a> HamiltonianAt<'a> {
     }
 }
 
+/// One roll branch of the control search at a point ([`HamiltonianAt::branch`]): what H
+/// needs of the roll, computed once for the whole search in alpha.
+#[derive(Debug, Clone, Copy)]
+pub struct Branch {
+    /// The roll (rad).
+    pub roll: f64,
+    /// Its lift side 1_s (plain rounding, [`HamiltonianAt::value_on`]).
+    side: [f64; 3],
+    /// The same as constant jets ([`HamiltonianAt::jet_on`]).
+    side_jet: [Jet<1>; 3],
+}
+
 /// A jet in alpha as a jet in (alpha, roll): alpha is variable 0 of both (the roll's partials
 /// are zero, as the full chain rule gives them).
 fn in_alpha<const K: usize>(j: &Jet<1>) -> Jet<K> {
@@ -242,26 +307,55 @@ pub fn wrap(a: f64) -> f64 {
 /// dH/dalpha = 0, Eq. (4.51), or a bound, Eq. (4.90). dH/dalpha, Eq. (4.52), comes from a jet in
 /// alpha rather than from its printed expansion.
 fn best_on_branch(hz: &HamiltonianAt<'_>, roll: f64) -> Result<ControlSolution, Error> {
+    let br = [hz.branch(roll)?];
+    let [(best_k, best_h)] = scan_branches(hz, &br)?;
+    refine_on_branch(hz, &br[0], best_k, best_h)
+}
+
+/// The coarse alpha scan of the control search on each of the `B` branches at once: the
+/// model outputs at each scanned alpha are the same on every branch and are computed once.
+/// The index and value of each branch's best scanned point (the first of equal ones).
+fn scan_branches<const B: usize>(
+    hz: &HamiltonianAt<'_>,
+    brs: &[Branch; B],
+) -> Result<[(usize, f64); B], Error> {
+    let s = hz.s;
+    let (lo, hi) = (s.alpha_min, s.alpha_max);
+    let n = s.search.scan_points.max(2);
+    let step = (hi - lo) / (n - 1) as f64;
+    let mut best = [(0, f64::NEG_INFINITY); B];
+    for k in 0..n {
+        let a = if k + 1 == n { hi } else { lo + step * k as f64 };
+        let f = hz.plain_forces(a)?;
+        for (br, b) in brs.iter().zip(best.iter_mut()) {
+            let h = hz.value_on(br, a, &f)?;
+            if !h.is_finite() {
+                return Err(Error::NonFinite {
+                    what: "Hamiltonian in the control search",
+                });
+            }
+            if h > b.1 {
+                *b = (k, h);
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// The safeguarded Newton refinement of the best scanned alpha `best_k` (H = `best_h`) on
+/// branch `br` (see [`best_on_branch`]).
+fn refine_on_branch(
+    hz: &HamiltonianAt<'_>,
+    br: &Branch,
+    best_k: usize,
+    best_h: f64,
+) -> Result<ControlSolution, Error> {
     let s = hz.s;
     let (lo, hi) = (s.alpha_min, s.alpha_max);
     let c = &s.search;
     let n = c.scan_points.max(2);
     let step = (hi - lo) / (n - 1) as f64;
-    let mut best_k = 0;
-    let mut best_h = f64::NEG_INFINITY;
-    for k in 0..n {
-        let a = if k + 1 == n { hi } else { lo + step * k as f64 };
-        let h = hz.value(a, roll)?;
-        if !h.is_finite() {
-            return Err(Error::NonFinite {
-                what: "Hamiltonian in the control search",
-            });
-        }
-        if h > best_h {
-            best_h = h;
-            best_k = k;
-        }
-    }
+    let roll = br.roll;
     // Bracket the maximizer between the scan neighbours of the best point.
     let a_best = if best_k + 1 == n {
         hi
@@ -271,7 +365,7 @@ fn best_on_branch(hz: &HamiltonianAt<'_>, roll: f64) -> Result<ControlSolution, 
     let mut a_lo = (a_best - step).max(lo);
     let mut a_hi = (a_best + step).min(hi);
     let mut a = a_best;
-    let mut j = hz.jet::<1>(a, roll)?;
+    let mut j = hz.jet_on(br, a)?;
     // A maximum on a bound: the slope points out of the allowed range there.
     if (best_k == 0 && j.g[0] <= 0.0) || (best_k + 1 == n && j.g[0] >= 0.0) {
         return Ok(ControlSolution {
@@ -298,14 +392,14 @@ fn best_on_branch(hz: &HamiltonianAt<'_>, roll: f64) -> Result<ControlSolution, 
         }
         let done = (next - a).abs() < tol || (a_hi - a_lo) < tol;
         a = next;
-        j = hz.jet::<1>(a, roll)?;
+        j = hz.jet_on(br, a)?;
         if done {
             break;
         }
     }
     // Never return something worse than the scan found.
     if j.v < best_h {
-        let jb = hz.jet::<1>(a_best, roll)?;
+        let jb = hz.jet_on(br, a_best)?;
         return Ok(ControlSolution {
             alpha: a_best,
             roll,
@@ -487,8 +581,10 @@ pub fn optimal_control(
     let roll = hz.pv_roll(roll_hint);
     let (ra, fa) = clamp_roll(roll, s.max_roll);
     let (rb, fb) = clamp_roll(wrap(roll + PI), s.max_roll);
-    let mut a = best_on_branch(&hz, ra)?;
-    let mut b = best_on_branch(&hz, rb)?;
+    let brs = [hz.branch(ra)?, hz.branch(rb)?];
+    let [(ka, ha), (kb, hb)] = scan_branches(&hz, &brs)?;
+    let mut a = refine_on_branch(&hz, &brs[0], ka, ha)?;
+    let mut b = refine_on_branch(&hz, &brs[1], kb, hb)?;
     a.roll_bound = fa;
     b.roll_bound = fb;
     if s.eps_roll > 0.0 {
@@ -594,7 +690,8 @@ fn polish_alpha(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<Contro
     let (lo, hi) = (s.alpha_min, s.alpha_max);
     let (mut a, r) = (start.alpha, start.roll);
     let c = &s.search;
-    let mut j = hz.jet::<1>(a, r)?;
+    let br = hz.branch(r)?;
+    let mut j = hz.jet_on(&br, a)?;
     let max_da = c.max_alpha_step;
     for _ in 0..c.refine_iterations {
         let (g, hh) = (j.g[0], j.h[0][0]);
@@ -614,14 +711,14 @@ fn polish_alpha(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<Contro
             // Quadratic convergence: this step leaves an error of order da^2; H changes by
             // less than its rounding, so a line search could not judge it.
             a = (a + da).clamp(lo, hi);
-            j = hz.jet::<1>(a, r)?;
+            j = hz.jet_on(&br, a)?;
             break;
         }
         da = da.clamp(-max_da, max_da);
         let mut accepted = false;
         for _ in 0..c.line_search_halvings {
             let at = (a + da).clamp(lo, hi);
-            let jt = hz.jet::<1>(at, r)?;
+            let jt = hz.jet_on(&br, at)?;
             if jt.v >= j.v {
                 accepted = true;
                 let small = (at - a).abs() < c.small_step;

@@ -433,6 +433,11 @@ fn cached_hamiltonian_equals_the_full_one() {
                 full1,
                 "H(alpha) at case {case}"
             );
+            // The search's per-branch path: the roll's side once, the models once per alpha.
+            let br = hz.branch(roll).unwrap();
+            let forces = hz.plain_forces(alpha).unwrap();
+            assert_eq!(hz.value_on(&br, alpha, &forces).unwrap(), full, "case {case}");
+            assert_eq!(hz.jet_on(&br, alpha).unwrap(), full1, "case {case}");
             let u2 = Control {
                 alpha: Jet::<2>::variable(alpha, 0),
                 roll: Jet::<2>::variable(roll, 1),
@@ -450,6 +455,8 @@ fn cached_hamiltonian_equals_the_full_one() {
         // Bad controls are refused as the full evaluation refuses them.
         assert!(hz.value(30.0 * D, 0.0).is_err());
         assert!(hz.jet::<1>(0.1, f64::NAN).is_err());
+        assert!(hz.branch(f64::NAN).is_err());
+        assert!(hz.plain_forces(30.0 * D).is_err());
     }
     assert_eq!(n, 3_200);
 }
