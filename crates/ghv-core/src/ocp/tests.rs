@@ -436,7 +436,11 @@ fn cached_hamiltonian_equals_the_full_one() {
             // The search's per-branch path: the roll's side once, the models once per alpha.
             let br = hz.branch(roll).unwrap();
             let forces = hz.plain_forces(alpha).unwrap();
-            assert_eq!(hz.value_on(&br, alpha, &forces).unwrap(), full, "case {case}");
+            assert_eq!(
+                hz.value_on(&br, alpha, &forces).unwrap(),
+                full,
+                "case {case}"
+            );
             assert_eq!(hz.jet_on(&br, alpha).unwrap(), full1, "case {case}");
             let u2 = Control {
                 alpha: Jet::<2>::variable(alpha, 0),
