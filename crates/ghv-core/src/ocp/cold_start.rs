@@ -247,11 +247,16 @@ pub struct ColdStartSettings {
     /// and chain link of [`super::solve_cold`], or the chain of [`cold_start`]): each
     /// continuation gets at most what is left ([`ContinuationSettings::max_newton_iterations`]),
     /// so a hopeless solve stops with [`ContinuationStatus::IterationBudget`]. The default,
-    /// 4,000, is about twice the most any envelope scenario that converged took (1,923, issue
-    /// 11); each iteration costs ~10-20 ms at M = 100, so the cap is ~1 min of work.
+    /// 5,000, leaves the stored seed's paths and the chain 3,400 after eight failed atlas tries
+    /// (as 4,000 did after three) and is about twice the most any envelope scenario that
+    /// converged took (2,779, issue 11); each iteration costs ~3-20 ms at M = 100, so the cap
+    /// is ~15 s to 1.5 min of work.
     pub max_newton_iterations: usize,
     /// Atlas entries a cold solve tries, nearest first, before the stored seed's paths
-    /// (at most [`super::MAX_ATLAS_TRIES`]; 0: the atlas is not used).
+    /// (at most [`super::MAX_ATLAS_TRIES`]; 0: the atlas is not used). The default, 8: which
+    /// entry reaches a scenario is poorly predicted by the distance, and the stored seed, far
+    /// from most of the envelope, can lead to a worse extremal (issue 11, README: envelope
+    /// draw 22 ends 3,527 lb lighter from it than from its fourth nearest entry).
     pub atlas_tries: usize,
     /// Cap on Newton iterations of each atlas try (within the whole budget).
     pub atlas_newton_iterations: usize,
@@ -269,8 +274,8 @@ impl Default for ColdStartSettings {
             seed_eps_roll: 30.0,
             hold_eps_roll: 0.05,
             refine_reached: 0.9,
-            max_newton_iterations: 4_000,
-            atlas_tries: 3,
+            max_newton_iterations: 5_000,
+            atlas_tries: 8,
             atlas_newton_iterations: 200,
             continuation: ContinuationSettings::default(),
         }
