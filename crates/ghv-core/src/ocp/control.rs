@@ -189,14 +189,9 @@ impl<'a> HamiltonianAt<'a> {
         Ok(regularized_h(self.s, &dx, self.p, &u))
     }
 
-    /// H with its derivatives in alpha on branch `br`: [`Self::jet`] for `K = 1` bit for bit.
-    pub fn jet_on(&self, br: &Branch, alpha: f64) -> Result<Jet<1>, Error> {
+    /// The model outputs at `alpha` as jets in alpha (the jet rounding of the condition).
+    fn alpha_forces(&self, alpha: f64) -> Result<Forces<Jet<1>>, Error> {
         let j = &self.jet;
-        let c = j.map(Jet::<1>::constant);
-        let u = Control {
-            alpha: Jet::<1>::variable(alpha, 0),
-            roll: Jet::<1>::variable(br.roll, 1),
-        };
         let [ca, cn] = self.models.aero.axial_normal_in_alpha(j.mach, alpha)?;
         let [thrust, flow] = self.models.engine.thrust_flow_in_alpha(
             j.rho,
@@ -205,12 +200,23 @@ impl<'a> HamiltonianAt<'a> {
             alpha,
             self.s.throttle,
         )?;
-        let f = Forces {
+        Ok(Forces {
             ca,
             cn,
             thrust,
             flow,
+        })
+    }
+
+    /// H with its derivatives in alpha on branch `br`: [`Self::jet`] for `K = 1` bit for bit.
+    pub fn jet_on(&self, br: &Branch, alpha: f64) -> Result<Jet<1>, Error> {
+        let j = &self.jet;
+        let c = j.map(Jet::<1>::constant);
+        let u = Control {
+            alpha: Jet::<1>::variable(alpha, 0),
+            roll: Jet::<1>::variable(br.roll, 1),
         };
+        let f = self.alpha_forces(alpha)?;
         let area = self.models.aero.reference_area_ft2();
         let dx = rates_on_side(self.env, area, &c, &br.side_jet, u.alpha, &f);
         Ok(regularized_h(self.s, &dx, self.p, &u))
@@ -226,19 +232,12 @@ impl<'a> HamiltonianAt<'a> {
             // Index 1 is past the jet for K = 1: the roll is then a constant.
             roll: Jet::<K>::variable(roll, 1),
         };
-        let [ca, cn] = self.models.aero.axial_normal_in_alpha(j.mach, alpha)?;
-        let [thrust, flow] = self.models.engine.thrust_flow_in_alpha(
-            j.rho,
-            j.vr_ft,
-            j.mach,
-            alpha,
-            self.s.throttle,
-        )?;
+        let a = self.alpha_forces(alpha)?;
         let f = Forces {
-            ca: in_alpha(&ca),
-            cn: in_alpha(&cn),
-            thrust: in_alpha(&thrust),
-            flow: in_alpha(&flow),
+            ca: in_alpha(&a.ca),
+            cn: in_alpha(&a.cn),
+            thrust: in_alpha(&a.thrust),
+            flow: in_alpha(&a.flow),
         };
         let dx = rates(self.env, self.models.aero.reference_area_ft2(), &c, &u, &f);
         Ok(regularized_h(self.s, &dx, self.p, &u))
