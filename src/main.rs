@@ -310,7 +310,7 @@ fn scenario_help(simulate: bool) -> String {
             &[
                 format!("rate_hz ({})", g.rate_hz),
                 format!(
-                    "freeze_tf_s ({}: final time held with less to go)",
+                    "freeze_tf_s ({}: final time held with less to go; 0 never)",
                     g.freeze_tf_s
                 ),
                 format!(
@@ -320,6 +320,10 @@ fn scenario_help(simulate: bool) -> String {
                 format!(
                     "wind ({}; none | default | a CSV file: the winds planned with)",
                     g.wind
+                ),
+                format!(
+                    "smooth_models ({}: plan on the wind's spline and rounded US76 layer corners)",
+                    g.smooth_models
                 ),
                 "qbar_max_psf (no limit)".into(),
                 format!("qbar_lookahead_s ({})", g.qbar_lookahead_s),

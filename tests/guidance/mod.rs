@@ -222,6 +222,49 @@ fn b_dispersions_closed_loop_meets_open_loop_misses() {
     );
 }
 
+/// The planning models' kinks stall warm re-plans; the smoothed models (`[guidance]
+/// smooth_models`, the default: the winds' spline, US76 corners rounded) do not. With the
+/// shipped winds, density x0.9 (its re-plans cross wind knots at 125,000-127,500 ft) and thrust
+/// x1.2 (a pull-up across the 32 km layer boundary): every cycle converges within 8 Newton
+/// iterations. On the truth's own (kinked) models the same runs stall: failed cycles at the
+/// knots or the layer boundary's re-plans falling back to the continuation (20+ iterations).
+#[test]
+#[ignore = "four cold plans + simulations (~40 s in release)"]
+fn smoothed_planning_models_do_not_stall() {
+    let cases: [(&str, fn(&mut Scenario)); 2] = [
+        ("density x0.90", |s| s.truth.density_factor = 0.9),
+        ("thrust x1.20", |s| s.truth.thrust_factor = 1.2),
+    ];
+    let mut kinked_worst = (0usize, 0usize);
+    for (label, f) in cases {
+        let mut sc = windy(label);
+        f(&mut sc);
+        let r = simulate(&sc, &closed()).expect("smoothed run");
+        eprintln!("{}", line(&format!("{label} smoothed"), &r));
+        let worst = r.cycles.iter().map(|c| c.iterations).max().unwrap_or(0);
+        assert!(r.targets_met, "{label}");
+        assert_eq!(r.replan_failures, 0, "{label}: failed cycles");
+        assert!(
+            worst <= 8,
+            "{label}: a cycle took {worst} Newton iterations"
+        );
+        sc.guidance.smooth_models = false;
+        let k = simulate(&sc, &closed()).expect("kinked run");
+        eprintln!("{}", line(&format!("{label} kinked"), &k));
+        let worst = k.cycles.iter().map(|c| c.iterations).max().unwrap_or(0);
+        kinked_worst = (
+            kinked_worst.0 + k.replan_failures,
+            kinked_worst.1.max(worst),
+        );
+    }
+    assert!(
+        kinked_worst.0 >= 1 && kinked_worst.1 >= 20,
+        "on the kinked models: {} failed cycles, worst {} iterations",
+        kinked_worst.0,
+        kinked_worst.1
+    );
+}
+
 /// The cycle budget hit on purpose: with 2 Newton iterations per cycle under density x0.9 most
 /// re-plans fail; every cycle stays within the budget, each failure keeps the last good plan
 /// (finite commands), and the run completes.

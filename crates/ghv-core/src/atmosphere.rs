@@ -139,7 +139,26 @@ pub struct Us76 {
     pub sinusoid_wavelength_km: f64,
     /// Phase phi of the sinusoid (deg; 0 in Eq. (7.5)).
     pub sinusoid_phase_deg: f64,
+    /// Half-width w (geopotential m') of the band over which each interior layer boundary's
+    /// temperature corner is rounded off; 0 (the default) is the standard exactly. See
+    /// [`US76_PLANNING_CORNER_M`].
+    pub corner_smoothing_m: f64,
 }
+
+/// The corner rounding the guidance plans with (m', [`Us76::corner_smoothing_m`]).
+///
+/// The standard's temperature is piecewise linear in geopotential altitude, so the density's
+/// and the speed of sound's altitude derivatives, which the costate equations carry, jump at the
+/// layer boundaries (11, 20, 32, 47, 51 and 71 km): a Newton iteration whose interval straddles
+/// one cannot converge below the jump (a residual of ~1e-3 at 32 km in a pull-up). Within
+/// |H - Hb| < w the temperature is `T + dL (x + w)^2 / (4 w) - dL max(x, 0)`, x = H - Hb,
+/// dL the change of gradient: C1 in H, at most dL w / 4 (0.45 K at 32 km for w = 1 km) from
+/// the standard, exactly the standard outside the bands.
+pub const US76_PLANNING_CORNER_M: f64 = 1_000.0;
+
+/// Largest accepted [`Us76::corner_smoothing_m`] (m'): the bands of the 47 and 51 km
+/// boundaries must not overlap.
+pub const US76_MAX_CORNER_M: f64 = 2_000.0;
 
 /// Amplitude of the sinusoid of Eq. (7.5).
 pub const SINUSOID_AMPLITUDE: f64 = 0.2;
@@ -154,6 +173,7 @@ impl Default for Us76 {
             sinusoid_amplitude: SINUSOID_AMPLITUDE,
             sinusoid_wavelength_km: SINUSOID_WAVELENGTH_KM,
             sinusoid_phase_deg: 0.0,
+            corner_smoothing_m: 0.0,
         }
     }
 }
@@ -202,20 +222,59 @@ fn temperature_and_log_pressure(h: f64) -> ([f64; 3], f64) {
     ([t, lb, 0.0], ln_p)
 }
 
-/// The 1976 standard at geometric altitude `z` (m), already range-checked.
-fn standard_si(z: f64) -> StandardSi {
+/// The molecular-scale temperature with its first two H-derivatives rounded off over the band
+/// |H - Hb| < `w` of an interior layer boundary Hb ([`US76_PLANNING_CORNER_M`]); `None` outside
+/// every band (or `w` = 0), where the standard holds.
+fn rounded_temperature(h: f64, [t, t_h, t_hh]: [f64; 3], w: f64) -> Option<[f64; 3]> {
+    if w <= 0.0 {
+        return None;
+    }
+    for b in 1..N_LAYERS {
+        let x = h - LAYER_H[b];
+        if x.abs() < w {
+            let dl = LAYER_L[b] - LAYER_L[b - 1];
+            let (ramp, step) = if x >= 0.0 { (x, 1.0) } else { (0.0, 0.0) };
+            let s = (x + w) * (x + w) / (4.0 * w);
+            return Some([
+                t + dl * (s - ramp),
+                t_h + dl * ((x + w) / (2.0 * w) - step),
+                t_hh + dl / (2.0 * w),
+            ]);
+        }
+    }
+    None
+}
+
+/// The 1976 standard at geometric altitude `z` (m), already range-checked, with the layer
+/// corners rounded off over `corner_m` ([`rounded_temperature`]).
+fn standard_si(z: f64, corner_m: f64) -> StandardSi {
     let r0 = R0_GEOPOTENTIAL_M;
     // Geopotential altitude H = r0 z / (r0 + z) and its z-derivatives.
     let h = r0 * z / (r0 + z);
     let hz = (r0 / (r0 + z)) * (r0 / (r0 + z));
     let hzz = -2.0 * hz / (r0 + z);
 
-    let ([t, t_h, t_hh], ln_p) = temperature_and_log_pressure(h);
+    let (exact, ln_p) = temperature_and_log_pressure(h);
     let p = libm::exp(ln_p);
+    let ([t, t_h, t_hh], q, q_h) = match rounded_temperature(h, exact, corner_m) {
+        None => {
+            let [t, t_h, t_hh] = exact;
+            // q = d ln(rho)/dH = -k/T - T'/T; rho_H = rho q, rho_HH = rho (q^2 + q').
+            let q = -(K_HYDRO + t_h) / t;
+            let q_h = (K_HYDRO * t_h + t_h * t_h) / (t * t) - t_hh / t;
+            (exact, q, q_h)
+        }
+        Some([ts, ts_h, ts_hh]) => {
+            // In a band: pressure stays hydrostatic on the standard's T (C1, its log slope
+            // -k/T continuous); density p M0 / (R* Ts) and the speed of sound follow the
+            // rounded Ts, so both are C1 with continuous first derivatives.
+            let [t0, t0_h, _] = exact;
+            let q = -K_HYDRO / t0 - ts_h / ts;
+            let q_h = K_HYDRO * t0_h / (t0 * t0) - ts_hh / ts + (ts_h / ts) * (ts_h / ts);
+            ([ts, ts_h, ts_hh], q, q_h)
+        }
+    };
     let rho = p * M0 / (R_STAR * t);
-    // q = d ln(rho)/dH = -k/T - T'/T; rho_H = rho q, rho_HH = rho (q^2 + q').
-    let q = -(K_HYDRO + t_h) / t;
-    let q_h = (K_HYDRO * t_h + t_h * t_h) / (t * t) - t_hh / t;
     let rho_h = rho * q;
     let rho_hh = rho * (q * q + q_h);
 
@@ -287,6 +346,12 @@ impl Us76 {
                 3600.0,
             )?;
         }
+        Error::in_range(
+            "corner_smoothing_m",
+            self.corner_smoothing_m,
+            0.0,
+            US76_MAX_CORNER_M,
+        )?;
         let f = Error::finite("density_factor", self.density_factor)?;
         if f <= 0.0 {
             return Err(Error::OutOfRange {
@@ -325,7 +390,7 @@ impl Atmosphere for Us76 {
             US76_MAX_ALTITUDE_FT,
         )?;
         let z = h_ft * M_PER_FT;
-        let std = standard_si(z);
+        let std = standard_si(z, self.corner_smoothing_m);
         let [f, f_z, f_zz] = self.density_factor_si(z);
         let [r, r_z, r_zz] = std.rho;
         let rho = [

@@ -18,7 +18,7 @@ use crate::ad::{v3, Jet, Scalar};
 use crate::atmosphere::Atmosphere;
 use crate::units::{speed_unit_ft_s, time_unit_s, Scales, R0_FT};
 use crate::vehicle::{Aerodynamics, Engine};
-use crate::wind::Wind;
+use crate::wind::{Wind, WindSample};
 use crate::Error;
 
 /// The models a trajectory is flown (or planned) with.
@@ -147,13 +147,13 @@ pub fn air_velocity<S: Scalar>(
     let w = env.omega;
     let mut vr = [v[0] + r[1] * w, v[1] - r[0] * w, v[2]];
     let ws = wind.sample(altitude_ft.value())?;
-    if ws.east_ft_s != 0.0 || ws.north_ft_s != 0.0 || ws.east_dh != 0.0 || ws.north_dh != 0.0 {
+    if ws != WindSample::default() {
         let vu = speed_unit_ft_s();
         let e_amp = S::lift(
             &Jet::<1> {
                 v: ws.east_ft_s / vu,
                 g: [ws.east_dh / vu],
-                h: [[0.0]],
+                h: [[ws.east_dh2 / vu]],
             },
             &[altitude_ft],
         );
@@ -161,7 +161,7 @@ pub fn air_velocity<S: Scalar>(
             &Jet::<1> {
                 v: ws.north_ft_s / vu,
                 g: [ws.north_dh / vu],
-                h: [[0.0]],
+                h: [[ws.north_dh2 / vu]],
             },
             &[altitude_ft],
         );

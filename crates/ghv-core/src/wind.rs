@@ -36,6 +36,10 @@ pub struct WindSample {
     pub east_dh: f64,
     /// d(north)/dh (1/s).
     pub north_dh: f64,
+    /// d2(east)/dh2 (1/(s ft)); zero for linear tables.
+    pub east_dh2: f64,
+    /// d2(north)/dh2 (1/(s ft)).
+    pub north_dh2: f64,
 }
 
 /// A wind model: east/north wind as a function of geometric altitude.
@@ -61,31 +65,48 @@ impl Wind for NoWind {
     }
 }
 
-/// Tabulated east/north wind versus geometric altitude, interpolated linearly, end values held.
+/// How a [`WindTable`] interpolates between its knots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum WindInterpolation {
+    /// Piecewise linear (the shipped data's own rule): the derivative jumps at every knot.
+    #[default]
+    Linear,
+    /// Natural cubic spline through the knots: the wind, its derivative and its second
+    /// derivative are continuous. The costate equations carry the wind's altitude derivative,
+    /// so with linear winds their right-hand side jumps at every knot and a Newton iteration
+    /// whose interval straddles one stalls at a residual of ~1e-5; the guidance plans on the
+    /// spline (the dissertation's "smoothing was done on the data for guidance purposes").
+    Spline,
+}
+
+/// Tabulated east/north wind versus geometric altitude, end values held.
 ///
-/// Between knots the wind is linear and its derivative is the segment's slope (a knot belongs to
-/// the segment above it). Below the first knot and at or above the last one the end values hold
-/// and the derivative is 0.
+/// [`WindInterpolation::Linear`] (the default): between knots the wind is linear and its
+/// derivative is the segment's slope (a knot belongs to the segment above it).
+/// [`WindInterpolation::Spline`]: the natural cubic spline through the knots (C2). Below the
+/// first knot and at or above the last one the end values hold and the derivatives are 0.
 ///
 /// # Memory
-/// Three arrays of [`WIND_TABLE_CAPACITY`] `f64` (6 KiB) inline, whatever the number of knots.
+/// Five arrays of [`WIND_TABLE_CAPACITY`] `f64` (10 KiB) inline, whatever the number of knots.
 #[derive(Clone, PartialEq)]
 pub struct WindTable {
     altitude_ft: [f64; WIND_TABLE_CAPACITY],
     east_ft_s: [f64; WIND_TABLE_CAPACITY],
     north_ft_s: [f64; WIND_TABLE_CAPACITY],
+    /// The spline's second derivatives at the knots (ft/s per ft^2; zero when linear).
+    east_d2: [f64; WIND_TABLE_CAPACITY],
+    north_d2: [f64; WIND_TABLE_CAPACITY],
     len: usize,
+    interpolation: WindInterpolation,
 }
 
 impl Default for WindTable {
     /// A calm table: two knots (0 and 1 ft) with zero wind, so zero everywhere.
     fn default() -> Self {
-        let mut t = Self {
-            altitude_ft: [0.0; WIND_TABLE_CAPACITY],
-            east_ft_s: [0.0; WIND_TABLE_CAPACITY],
-            north_ft_s: [0.0; WIND_TABLE_CAPACITY],
-            len: 2,
-        };
+        let mut t = Self::empty();
+        t.len = 2;
         t.altitude_ft[1] = 1.0;
         t
     }
@@ -97,6 +118,7 @@ impl fmt::Debug for WindTable {
             .field("altitude_ft", &self.altitudes_ft())
             .field("east_ft_s", &self.east_ft_s())
             .field("north_ft_s", &self.north_ft_s())
+            .field("interpolation", &self.interpolation)
             .finish()
     }
 }
@@ -124,6 +146,7 @@ impl WindTable {
         table.north_ft_s[..n].copy_from_slice(north_ft_s);
         table.len = n;
         table.validate()?;
+        table.fit();
         Ok(table)
     }
 
@@ -197,6 +220,18 @@ impl WindTable {
         Self::from_csv_str(TRUTH_CSV)
     }
 
+    /// The same knots interpolated by `interpolation`.
+    pub fn with_interpolation(mut self, interpolation: WindInterpolation) -> Self {
+        self.interpolation = interpolation;
+        self.fit();
+        self
+    }
+
+    /// How the table interpolates.
+    pub fn interpolation(&self) -> WindInterpolation {
+        self.interpolation
+    }
+
     /// Number of knots.
     pub fn len(&self) -> usize {
         self.len
@@ -236,6 +271,7 @@ impl WindTable {
             self.east_ft_s[i] = scale * (e * c + n * s);
             self.north_ft_s[i] = scale * (n * c - e * s);
         }
+        self.fit();
         Ok(())
     }
 
@@ -245,7 +281,41 @@ impl WindTable {
             altitude_ft: [0.0; WIND_TABLE_CAPACITY],
             east_ft_s: [0.0; WIND_TABLE_CAPACITY],
             north_ft_s: [0.0; WIND_TABLE_CAPACITY],
+            east_d2: [0.0; WIND_TABLE_CAPACITY],
+            north_d2: [0.0; WIND_TABLE_CAPACITY],
             len: 0,
+            interpolation: WindInterpolation::Linear,
+        }
+    }
+
+    /// The spline's second derivatives at the knots (natural ends: zero at the first and the
+    /// last knot), or zeros when linear.
+    fn fit(&mut self) {
+        let n = self.len;
+        self.east_d2 = [0.0; WIND_TABLE_CAPACITY];
+        self.north_d2 = [0.0; WIND_TABLE_CAPACITY];
+        if self.interpolation == WindInterpolation::Linear || n < 3 {
+            return;
+        }
+        let x = &self.altitude_ft;
+        // The tridiagonal system of the interior second derivatives M_1..M_{n-2}:
+        // h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (s_i - s_{i-1}), s_i the
+        // slope of segment i; solved by the Thomas algorithm (diagonally dominant: no pivoting).
+        let mut c = [0.0; WIND_TABLE_CAPACITY];
+        for (y, m) in [
+            (&self.east_ft_s, &mut self.east_d2),
+            (&self.north_ft_s, &mut self.north_d2),
+        ] {
+            for i in 1..n - 1 {
+                let (h0, h1) = (x[i] - x[i - 1], x[i + 1] - x[i]);
+                let rhs = 6.0 * ((y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0);
+                let diag = 2.0 * (h0 + h1) - h0 * c[i - 1];
+                c[i] = h1 / diag;
+                m[i] = (rhs - h0 * m[i - 1]) / diag;
+            }
+            for i in (1..n - 1).rev() {
+                m[i] -= c[i] * m[i + 1];
+            }
         }
     }
 
@@ -292,8 +362,7 @@ impl Wind for WindTable {
         let hold = |i: usize| WindSample {
             east_ft_s: self.east_ft_s[i],
             north_ft_s: self.north_ft_s[i],
-            east_dh: 0.0,
-            north_dh: 0.0,
+            ..WindSample::default()
         };
         if h < alt[0] {
             return Ok(hold(0));
@@ -307,11 +376,39 @@ impl Wind for WindTable {
         let t = (h - alt[i]) / dh;
         let de = self.east_ft_s[i + 1] - self.east_ft_s[i];
         let dn = self.north_ft_s[i + 1] - self.north_ft_s[i];
+        if self.interpolation == WindInterpolation::Linear {
+            return Ok(WindSample {
+                east_ft_s: self.east_ft_s[i] + t * de,
+                north_ft_s: self.north_ft_s[i] + t * dn,
+                east_dh: de / dh,
+                north_dh: dn / dh,
+                ..WindSample::default()
+            });
+        }
+        // The cubic on [alt[i], alt[i+1]] with end values y and second derivatives M, in
+        // a = 1 - t, b = t: y = a y_i + b y_i1 + ((a^3 - a) M_i + (b^3 - b) M_i1) dh^2 / 6.
+        let (a, b) = (1.0 - t, t);
+        let spline = |y0: f64, dy: f64, m0: f64, m1: f64| {
+            (
+                y0 + b * dy + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * dh * dh / 6.0,
+                dy / dh + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * dh / 6.0,
+                a * m0 + b * m1,
+            )
+        };
+        let (e, e1, e2) = spline(self.east_ft_s[i], de, self.east_d2[i], self.east_d2[i + 1]);
+        let (nv, n1, n2) = spline(
+            self.north_ft_s[i],
+            dn,
+            self.north_d2[i],
+            self.north_d2[i + 1],
+        );
         Ok(WindSample {
-            east_ft_s: self.east_ft_s[i] + t * de,
-            north_ft_s: self.north_ft_s[i] + t * dn,
-            east_dh: de / dh,
-            north_dh: dn / dh,
+            east_ft_s: e,
+            north_ft_s: nv,
+            east_dh: e1,
+            north_dh: n1,
+            east_dh2: e2,
+            north_dh2: n2,
         })
     }
 }

@@ -122,7 +122,7 @@ typedef struct ghv_config {
   uint32_t nodes;
   // Re-planning rate (Hz of navigation time).
   double rate_hz;
-  // Final time held fixed when less than this is left (s).
+  // Final time held fixed when less than this is left (s; 0, the default: never).
   double freeze_tf_s;
   // No re-plan when less than this is left (s).
   double open_loop_last_s;

@@ -128,7 +128,7 @@ pub struct ghv_config {
     pub nodes: u32,
     /// Re-planning rate (Hz of navigation time).
     pub rate_hz: f64,
-    /// Final time held fixed when less than this is left (s).
+    /// Final time held fixed when less than this is left (s; 0, the default: never).
     pub freeze_tf_s: f64,
     /// No re-plan when less than this is left (s).
     pub open_loop_last_s: f64,
@@ -496,7 +496,7 @@ pub unsafe extern "C" fn ghv_guidance_init(
             unsafe {
                 addr_of_mut!((*p).magic).write(0);
                 let slot = &mut *(addr_of_mut!((*p).guidance) as *mut MaybeUninit<Guidance>);
-                match Guidance::init_in(slot, &cfg, ModelSet::default(), None) {
+                match Guidance::init_in(slot, &cfg, ModelSet::default().smoothed(), None) {
                     Ok(_) => {}
                     Err(::ghv_guidance::guidance::InitError::Config(_)) => {
                         return Err(GHV_ERR_CONFIG)

@@ -23,6 +23,13 @@ pub const DEFAULT_INTERVALS: usize = 100;
 /// Default of [`GuidanceConfig::real_time_iterations`].
 pub const REAL_TIME_ITERATIONS: bool = false;
 
+/// Default of [`GuidanceConfig::freeze_tf_s`]: 0, the final time stays free until the
+/// open-loop tail. Sec. 7.2 holds it in the last 50 s; for this vehicle (throttle not a control)
+/// the held-time problem is ill-conditioned, its Newton steps stall (14-17 iterations a cycle
+/// under density x0.9, the free-time retry flying in the end) and where it does converge it
+/// costs fuel (density x1.1: 312 lb), README "Real-time cycle".
+pub const FREEZE_TF_S: f64 = 0.0;
+
 /// Default of [`GuidanceConfig::max_cycle_iterations`].
 pub const CYCLE_ITERATIONS: usize = 60;
 
@@ -117,7 +124,7 @@ pub struct GuidanceConfig {
     pub max_nodes: usize,
     /// Re-planning rate (Hz of navigation time).
     pub rate_hz: f64,
-    /// Final time held fixed when less than this is left (s).
+    /// Final time held fixed when less than this is left (s; [`FREEZE_TF_S`]: never).
     pub freeze_tf_s: f64,
     /// No re-plan when less than this is left: the last plan is flown (s).
     pub open_loop_last_s: f64,
@@ -160,7 +167,7 @@ impl Default for GuidanceConfig {
             nodes: DEFAULT_INTERVALS,
             max_nodes: 0,
             rate_hz: 1.0,
-            freeze_tf_s: 50.0,
+            freeze_tf_s: FREEZE_TF_S,
             open_loop_last_s: 20.0,
             qbar_max_psf: f64::INFINITY,
             qbar_lookahead_s: 5.0,

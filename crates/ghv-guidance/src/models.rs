@@ -2,10 +2,10 @@
 //! included), and the constant dispersion factors both apply the same way ([`ModelFactors`]).
 
 use crate::config::{check, ConfigError, Problem};
-use ghv_core::atmosphere::Us76;
+use ghv_core::atmosphere::{Us76, US76_PLANNING_CORNER_M};
 use ghv_core::dynamics::Models;
 use ghv_core::vehicle::{GhameAero, GhameEngine};
-use ghv_core::wind::WindTable;
+use ghv_core::wind::{WindInterpolation, WindTable};
 
 /// Owned models: US76 (with its dispersion factors), the GHAME fits and a wind table.
 #[derive(Debug, Clone, Default)]
@@ -29,6 +29,17 @@ impl ModelSet {
             engine: &self.engine,
             wind: &self.wind,
         }
+    }
+
+    /// The same models smoothed for planning: the wind a natural cubic spline through its
+    /// knots ([`WindInterpolation::Spline`]) and the atmosphere's layer corners rounded off
+    /// ([`US76_PLANNING_CORNER_M`]). Both models' altitude derivatives, which the costate
+    /// equations carry, then are continuous: with the kinks a warm re-plan whose grid interval
+    /// straddles a wind knot or a layer boundary stalls at its residual jump.
+    pub fn smoothed(mut self) -> Self {
+        self.atmosphere.corner_smoothing_m = US76_PLANNING_CORNER_M;
+        self.wind = self.wind.with_interpolation(WindInterpolation::Spline);
+        self
     }
 
     /// The constant dispersion factors these models carry.

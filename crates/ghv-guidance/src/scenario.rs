@@ -270,12 +270,16 @@ pub type WindChoice = String;
 pub struct GuidanceSpec {
     /// Re-planning rate (Hz).
     pub rate_hz: f64,
-    /// Final time held fixed when less than this is left (s).
+    /// Final time held fixed when less than this is left (s; 0, the default: never).
     pub freeze_tf_s: f64,
     /// No re-plan when less than this is left: the last plan is flown (s).
     pub open_loop_last_s: f64,
     /// Winds the guidance plans with.
     pub wind: WindChoice,
+    /// Plan on smoothed models (`ModelSet::smoothed`: the winds' cubic spline, the
+    /// atmosphere's layer corners rounded off) so that the costate equations are continuous;
+    /// false plans on the models the truth flies. Default true.
+    pub smooth_models: bool,
     /// Dynamic-pressure limit (psf); none by default.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub qbar_max_psf: Option<f64>,
@@ -297,9 +301,10 @@ impl Default for GuidanceSpec {
     fn default() -> Self {
         Self {
             rate_hz: 1.0,
-            freeze_tf_s: 50.0,
+            freeze_tf_s: crate::config::FREEZE_TF_S,
             open_loop_last_s: 20.0,
             wind: "none".into(),
+            smooth_models: true,
             qbar_max_psf: None,
             qbar_lookahead_s: 5.0,
             throttle_min: 0.1,

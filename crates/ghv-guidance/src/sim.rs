@@ -174,9 +174,15 @@ impl Nominal {
     /// Plans the nominal ascent of a scenario (cold start) with its guidance winds.
     pub fn plan(sc: &Scenario) -> Result<Self, SimError> {
         sc.validate().map_err(PlanError::Scenario)?;
-        let wind = load_wind(&sc.guidance.wind, GUIDANCE_CSV, "guidance.wind")?;
+        let mut base = ModelSet {
+            wind: load_wind(&sc.guidance.wind, GUIDANCE_CSV, "guidance.wind")?,
+            ..ModelSet::default()
+        };
+        if sc.guidance.smooth_models {
+            base = base.smoothed();
+        }
         let mut planner = Planner::new();
-        planner.models.wind = wind.clone();
+        planner.models = base.clone();
         // The guidance loads the plan's nodes as uniform-grid nodes and flies its controls at
         // uniform midpoint times (`flight_plan`): plan it on that grid whatever the default.
         planner.grid = ghv_core::ocp::Grid::Uniform;
@@ -184,12 +190,9 @@ impl Nominal {
         Ok(Self {
             solution,
             // The plan's `[model]` factors, as the planner applied them.
-            planning: ModelSet {
-                wind,
-                ..ModelSet::default()
-            }
-            .with_factors(&sc.model, &crate::models::MODEL_KEYS)
-            .map_err(|e| PlanError::Scenario(e.into()))?,
+            planning: base
+                .with_factors(&sc.model, &crate::models::MODEL_KEYS)
+                .map_err(|e| PlanError::Scenario(e.into()))?,
         })
     }
 }

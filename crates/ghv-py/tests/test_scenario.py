@@ -67,17 +67,19 @@ def test_toml_round_trip_and_replace():
 def test_simulation_tables():
     """[guidance], [truth] and [tolerance] (read by ghv.simulate): defaults and the keyword forms."""
     d = ghv.Scenario().to_dict()
-    # The defaults of the dissertation's guidance runs (Sec. 7.2): 1 Hz re-plans, final time held
-    # in the last 50 s, no re-plan in the last 20 s, no wind, nominal truth models, RK4 at 0.02 s.
+    # The defaults of the dissertation's guidance runs (Sec. 7.2): 1 Hz re-plans, no re-plan in the
+    # last 20 s, no wind, nominal truth models, RK4 at 0.02 s; the final time is never held (ghv's
+    # default, where Sec. 7.2 holds it in the last 50 s) and the plans use smoothed models.
     defaults = {
         "guidance": {
             "rate_hz": 1.0,
-            "freeze_tf_s": 50.0,
+            "freeze_tf_s": 0.0,
             "open_loop_last_s": 20.0,
             "wind": "none",
             "qbar_lookahead_s": 5.0,
             "throttle_min": 0.1,
             "real_time_iterations": False,
+            "smooth_models": True,
         },
         "truth": {
             "density_factor": 1.0,

@@ -312,3 +312,93 @@ fn sinusoid_amplitude_wavelength_phase() {
     assert!(Us76::default().with_sinusoid(0.2, 0.0, 0.0).is_err());
     assert!(Us76::default().with_sinusoid(0.2, 15.0, f64::NAN).is_err());
 }
+
+/// The planning variant with rounded layer corners ([`US76_PLANNING_CORNER_M`]): the standard
+/// itself outside the bands; inside them the derivatives are those of its values (central
+/// differences); at every interior boundary rho' and a'
+/// are continuous where the standard's jump; the temperature stays within dL w / 4 of the
+/// standard's, and from 20 km up the density within 0.3 %.
+#[test]
+fn rounded_corners_are_c1_and_close_to_the_standard() {
+    let exact = Us76::default();
+    let w = US76_PLANNING_CORNER_M;
+    let round = Us76 {
+        corner_smoothing_m: w,
+        ..exact
+    };
+    let r0 = R0_GEOPOTENTIAL_M;
+    let z_ft = |hgeo: f64| r0 * hgeo / (r0 - hgeo) * FT_PER_M;
+    // Outside the bands: bit for bit the standard.
+    for km in INSIDE {
+        let h = km * KM_TO_FT;
+        assert_eq!(
+            round.sample(h).unwrap(),
+            exact.sample(h).unwrap(),
+            "{km} km"
+        );
+    }
+    let mut worst_rho = 0.0_f64;
+    for b in 1..N_LAYERS {
+        let hb = LAYER_H[b];
+        // Derivatives in the band, inside and near its edges (geometric km); not at Hb itself,
+        // where the second derivatives jump (p stays the standard's, whose T' jumps there).
+        let km: [f64; 4] = [-0.8, -0.3, 0.4, 0.8].map(|x| z_ft(hb + x * w) / KM_TO_FT);
+        let worst = check_derivatives(&round, &km);
+        assert!(worst.iter().all(|e| e.is_finite()), "{worst:?}");
+        // Continuity of rho' and a' across the boundary (the standard's jump by dL/T).
+        let z = z_ft(hb);
+        let (lo, hi) = (
+            round.sample(z - 1e-6).unwrap(),
+            round.sample(z + 1e-6).unwrap(),
+        );
+        let (elo, ehi) = (
+            exact.sample(z - 1e-6).unwrap(),
+            exact.sample(z + 1e-6).unwrap(),
+        );
+        let jump = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs());
+        assert!(
+            jump(lo.density_dh, hi.density_dh) < 1e-8,
+            "rho' at H = {hb}"
+        );
+        assert!(
+            (lo.speed_of_sound_dh - hi.speed_of_sound_dh).abs() < 1e-10,
+            "a' at H = {hb}"
+        );
+        assert!(
+            (elo.speed_of_sound_dh - ehi.speed_of_sound_dh).abs() > 1e-5,
+            "the standard's a' jumps at H = {hb}"
+        );
+        // Closeness: the temperature within dL w / 4 (deg R = 1.8 K), density within 0.3 %.
+        let dl = (LAYER_L[b] - LAYER_L[b - 1]).abs();
+        for x in [-0.9, -0.5, 0.0, 0.5, 0.9] {
+            let h = z_ft(hb + x * w);
+            let (s, e) = (round.sample(h).unwrap(), exact.sample(h).unwrap());
+            assert!(
+                (s.temperature - e.temperature).abs() <= 1.8 * dl * w / 4.0 * (1.0 + 1e-9),
+                "T at H = {hb} + {x} w"
+            );
+            assert_eq!(s.pressure, e.pressure);
+            // Same pressure, so density moves inversely with the temperature.
+            assert_close!(
+                s.density / e.density,
+                e.temperature / s.temperature,
+                1e-13,
+                format!("rho at H = {hb} + {x} w")
+            );
+            if b >= 2 {
+                // The ascent's boundaries (20 km and above).
+                worst_rho = worst_rho.max((s.density / e.density - 1.0).abs());
+            }
+        }
+    }
+    println!("rounded corners: largest density change from 20 km up {worst_rho:e}");
+    assert!(worst_rho < 3e-3 && worst_rho > 0.0, "{worst_rho}");
+    // Bad widths are refused.
+    for bad in [-1.0, f64::NAN, US76_MAX_CORNER_M * 1.01] {
+        let atm = Us76 {
+            corner_smoothing_m: bad,
+            ..exact
+        };
+        assert!(atm.sample(100_000.0).is_err(), "{bad}");
+    }
+}

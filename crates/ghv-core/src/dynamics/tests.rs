@@ -105,6 +105,7 @@ const US76: Us76 = Us76 {
     sinusoid_amplitude: crate::atmosphere::SINUSOID_AMPLITUDE,
     sinusoid_wavelength_km: crate::atmosphere::SINUSOID_WAVELENGTH_KM,
     sinusoid_phase_deg: 0.0,
+    corner_smoothing_m: 0.0,
 };
 
 fn ghame() -> (GhameAero, GhameEngine) {

@@ -506,8 +506,7 @@ mod tests {
                 Ok(WindSample {
                     east_ft_s: 100.0,
                     north_ft_s: 0.0,
-                    east_dh: 0.0,
-                    north_dh: 0.0,
+                    ..WindSample::default()
                 })
             }
         }

@@ -124,6 +124,7 @@ impl Wind for NorthFlipped<'_> {
         Ok(WindSample {
             north_ft_s: -w.north_ft_s,
             north_dh: -w.north_dh,
+            north_dh2: -w.north_dh2,
             ..w
         })
     }

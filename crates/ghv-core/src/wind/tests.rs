@@ -58,8 +58,7 @@ fn holds_end_values_outside() {
             WindSample {
                 east_ft_s: e,
                 north_ft_s: n,
-                east_dh: 0.0,
-                north_dh: 0.0
+                ..WindSample::default()
             },
             "at {h}"
         );
@@ -233,4 +232,91 @@ fn scale_and_turn_rotates_like_a_heading() {
     );
     assert!(t.scale_and_turn(f64::NAN, 0.0).is_err());
     assert!(t.scale_and_turn(1.0, f64::INFINITY).is_err());
+}
+
+/// The spline through the shipped guidance knots against the README's smooth profile: values,
+/// first and second derivatives (the profile's by central differences of the formula) over the
+/// scramjet ascent, 60,000-250,000 ft, and a tighter fit of the derivative than the linear
+/// table's slopes; at every knot the spline's derivatives are continuous where the linear
+/// table's slope jumps.
+#[test]
+fn spline_follows_the_smooth_profile_with_continuous_derivatives() {
+    let lin = WindTable::guidance().unwrap();
+    let spl = lin.clone().with_interpolation(WindInterpolation::Spline);
+    assert_eq!(spl.interpolation(), WindInterpolation::Spline);
+    let (mut worst_lin, mut worst_spl) = ([0.0_f64; 2], [0.0_f64; 3]);
+    let mut h = 60_000.0;
+    while h <= 250_000.0 {
+        let d = 10.0;
+        let (gp, _) = readme_winds(h + d);
+        let (g0, _) = readme_winds(h);
+        let (gm, _) = readme_winds(h - d);
+        let slope = (gp[0] - gm[0]) / (2.0 * d);
+        let curv = (gp[0] - 2.0 * g0[0] + gm[0]) / (d * d);
+        let (s, l) = (spl.sample(h).unwrap(), lin.sample(h).unwrap());
+        worst_spl[0] = worst_spl[0].max((s.east_ft_s - g0[0]).abs());
+        worst_spl[1] = worst_spl[1].max((s.east_dh - slope).abs());
+        worst_spl[2] = worst_spl[2].max((s.east_dh2 - curv).abs());
+        worst_lin[0] = worst_lin[0].max((l.east_ft_s - g0[0]).abs());
+        worst_lin[1] = worst_lin[1].max((l.east_dh - slope).abs());
+        assert_eq!(l.east_dh2, 0.0);
+        h += 137.0;
+    }
+    std::println!("spline |dw|, |dw'|, |dw''| {worst_spl:?}; linear |dw|, |dw'| {worst_lin:?}");
+    assert!(worst_spl[0] < 0.01, "spline value {}", worst_spl[0]);
+    assert!(
+        worst_spl[1] < 0.01 * worst_lin[1],
+        "spline slope {worst_spl:?} vs {worst_lin:?}"
+    );
+    assert!(worst_spl[2] < 1e-8, "spline curvature {}", worst_spl[2]);
+    // Continuity at the knots: one-sided limits of w' and w'' agree, the linear slope jumps.
+    let eps = 1e-6;
+    let mut jumps = [0.0_f64; 3];
+    for &k in &lin.altitudes_ft()[1..lin.len() - 1] {
+        let (a, b) = (spl.sample(k - eps).unwrap(), spl.sample(k + eps).unwrap());
+        jumps[0] = jumps[0].max((a.east_dh - b.east_dh).abs() + (a.north_dh - b.north_dh).abs());
+        jumps[1] =
+            jumps[1].max((a.east_dh2 - b.east_dh2).abs() + (a.north_dh2 - b.north_dh2).abs());
+        let (a, b) = (lin.sample(k - eps).unwrap(), lin.sample(k + eps).unwrap());
+        jumps[2] = jumps[2].max((a.east_dh - b.east_dh).abs());
+        // Through the knots exactly.
+        let s = spl.sample(k).unwrap();
+        let l = lin.sample(k).unwrap();
+        assert!(close(s.east_ft_s, l.east_ft_s) && close(s.north_ft_s, l.north_ft_s));
+    }
+    assert!(
+        jumps[0] < 1e-11 && jumps[1] < 1e-12,
+        "spline jumps {jumps:?}"
+    );
+    assert!(
+        jumps[2] > 1e-4,
+        "the linear slope's largest jump {}",
+        jumps[2]
+    );
+}
+
+/// The spline's derivatives are those of its values (central differences inside segments), and
+/// turning the knots turns the spline with them (it is refitted).
+#[test]
+fn spline_derivatives_and_refit() {
+    let mut w = hand_table().with_interpolation(WindInterpolation::Spline);
+    for h in [100.0, 700.0, 1500.0, 2900.0] {
+        let d = 1e-3;
+        let (p, m, s) = (
+            w.sample(h + d).unwrap(),
+            w.sample(h - d).unwrap(),
+            w.sample(h).unwrap(),
+        );
+        assert!(((p.east_ft_s - m.east_ft_s) / (2.0 * d) - s.east_dh).abs() < 1e-8);
+        assert!(((p.east_dh - m.east_dh) / (2.0 * d) - s.east_dh2).abs() < 1e-9);
+        assert!(((p.north_dh - m.north_dh) / (2.0 * d) - s.north_dh2).abs() < 1e-9);
+    }
+    // Natural ends: zero curvature at the first and last knot.
+    assert!(w.sample(0.0).unwrap().east_dh2.abs() < 1e-15);
+    let before = w.sample(1500.0).unwrap();
+    w.scale_and_turn(2.0, 90.0).unwrap();
+    let after = w.sample(1500.0).unwrap();
+    // Turned 90 deg clockwise: north -> east, east -> -north; scaled by 2.
+    assert!((after.east_ft_s - 2.0 * before.north_ft_s).abs() < 1e-12);
+    assert!((after.north_dh2 + 2.0 * before.east_dh2).abs() < 1e-12);
 }
