@@ -231,7 +231,8 @@ fn b_dispersions_closed_loop_meets_open_loop_misses() {
 #[test]
 #[ignore = "four cold plans + simulations (~40 s in release)"]
 fn smoothed_planning_models_do_not_stall() {
-    let cases: [(&str, fn(&mut Scenario)); 2] = [
+    type Edit = fn(&mut Scenario);
+    let cases: [(&str, Edit); 2] = [
         ("density x0.90", |s| s.truth.density_factor = 0.9),
         ("thrust x1.20", |s| s.truth.thrust_factor = 1.2),
     ];
