@@ -141,7 +141,7 @@ typedef struct ghv_config {
   // Tail law, a `ghv_tail` value.
   int32_t tail;
   // 1: real-time iterations (one Newton step per cycle, the full re-solve when the
-  // convergence monitor refuses it); 0 (default): full re-solves.
+  // convergence monitor refuses it; the default); 0: full re-solves.
   int32_t real_time_iterations;
   // Bank limit |bank| <= value about the air-relative velocity (deg; 180, the default: none;
   // 90: upright), `[constraints] max_bank_deg`.

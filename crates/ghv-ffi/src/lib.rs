@@ -147,7 +147,7 @@ pub struct ghv_config {
     /// Tail law, a `ghv_tail` value.
     pub tail: i32,
     /// 1: real-time iterations (one Newton step per cycle, the full re-solve when the
-    /// convergence monitor refuses it); 0 (default): full re-solves.
+    /// convergence monitor refuses it; the default); 0: full re-solves.
     pub real_time_iterations: i32,
     /// Bank limit |bank| <= value about the air-relative velocity (deg; 180, the default: none;
     /// 90: upright), `[constraints] max_bank_deg`.

@@ -20,8 +20,10 @@ pub const CAP: usize = MAX_INTERVALS + 1;
 /// Default grid: M = 100 intervals, as in the dissertation.
 pub const DEFAULT_INTERVALS: usize = 100;
 
-/// Default of [`GuidanceConfig::real_time_iterations`].
-pub const REAL_TIME_ITERATIONS: bool = false;
+/// Default of [`GuidanceConfig::real_time_iterations`]: on. On the smoothed planning models
+/// one Newton step contracts enough in nearly every cycle, nominal or dispersed: 2-3x fewer
+/// Newton iterations per flight, the same final weights within 2 lb (README "Real-time cycle").
+pub const REAL_TIME_ITERATIONS: bool = true;
 
 /// Default of [`GuidanceConfig::freeze_tf_s`]: 0, the final time stays free until the
 /// open-loop tail. Sec. 7.2 holds it in the last 50 s; for this vehicle (throttle not a control)

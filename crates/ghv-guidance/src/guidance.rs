@@ -1058,10 +1058,10 @@ impl Guidance {
         };
         let budget = self.cycle_budget;
         let idle = 1 - self.active;
-        if self.cfg.real_time_iterations {
-            // One Newton step (fresh Jacobian) of the main attempt on the moved plan; the
-            // convergence monitor flies it only when it contracts to RTI_ACCEPT_RESIDUAL, else
-            // the full warm re-solve below runs from the moved plan again.
+        if self.cfg.real_time_iterations && budget > 0 {
+            // One Newton step (fresh Jacobian, one of the cycle budget's iterations) of the main
+            // attempt on the moved plan; the convergence monitor flies it only when it contracts
+            // to RTI_ACCEPT_RESIDUAL, else the full warm re-solve below runs from the moved plan.
             let (search, free_i, _, _) = attempts[0];
             let one = BvpSettings {
                 max_iterations: 1,

@@ -78,7 +78,7 @@ def test_simulation_tables():
             "wind": "none",
             "qbar_lookahead_s": 5.0,
             "throttle_min": 0.1,
-            "real_time_iterations": False,
+            "real_time_iterations": True,
             "smooth_models": True,
         },
         "truth": {
