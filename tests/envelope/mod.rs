@@ -208,7 +208,10 @@ fn atlas_entries_rederive_from_their_parents() {
 fn longitude_and_mirror_symmetries_are_exact() {
     let mut planner = Planner::new();
     let nominal = planner.solve(&Scenario::nominal(), None).expect("nominal");
-    assert_eq!(nominal.start, "cold (from the stored nominal solution)");
+    assert_eq!(
+        nominal.start,
+        "cold (from the stored nominal solution) on the smoothed models, then the exact ones"
+    );
     let w0 = nominal.final_weight_lb;
     for lon in [0.0, 100.0, -170.0, 179.9] {
         let mut sc = Scenario::nominal();

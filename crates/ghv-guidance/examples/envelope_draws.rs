@@ -10,7 +10,8 @@
 //!   onto it in warm steps towards 8.5 deg (the alpha-bound gap of issue 11).
 //!
 //! `cargo run --release -p ghv-guidance --example envelope_draws -- [--seed S] [--n N]
-//! [--survey | --gap HF] [K ...]` (no K: every draw of the N).
+//! [--survey | --gap HF] [--smooth] [K ...]` (no K: every draw of the N; `--smooth` plans on
+//! `ModelSet::smoothed`).
 
 use ghv_core::ocp::atlas::{nearest_entries, ATLAS};
 use ghv_guidance::atlas::{atlas_params, envelope_scenarios};
@@ -22,11 +23,13 @@ fn main() {
     let mut pick = Vec::new();
     let mut survey = false;
     let mut gap: Option<f64> = None;
+    let mut smooth = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seed" => seed = args.next().and_then(|v| v.parse().ok()).unwrap_or(seed),
             "--survey" => survey = true,
+            "--smooth" => smooth = true,
             "--gap" => gap = args.next().and_then(|v| v.parse().ok()),
             "--n" => n = args.next().and_then(|v| v.parse().ok()).unwrap_or(n),
             k => pick.extend(k.parse::<usize>().ok()),
@@ -47,6 +50,9 @@ fn main() {
         pick
     };
     let mut planner = Planner::new();
+    if smooth {
+        planner.models = planner.models.clone().smoothed();
+    }
     let mut times = Vec::new();
     for k in ks.into_iter().filter(|&k| k < n) {
         let near = match atlas_params(&draws[k]) {

@@ -9,8 +9,8 @@ use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
-    check_reachable, cold_start, goal_eps_roll, optimal_control, solve_cold, split,
-    AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
+    check_reachable, cold_start, default_bvp_settings, goal_eps_roll, optimal_control, solve_cold,
+    split, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
     ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
     Params, BANK_LIMIT_MIX_EPS, I_TF,
 };
@@ -709,7 +709,7 @@ impl Planner {
                 (c.newton_iterations, c.steps, c.last, "warm".to_string())
             }
             None => {
-                let (r, start) = self.cold(&set, scales, &base, &goal, sc)?;
+                let (r, start) = self.cold_smoothed_first(&set, scales, &base, &goal, sc)?;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
                 let mut start = start;
                 mix_eps = 0.0;
@@ -1008,6 +1008,66 @@ impl Planner {
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
+    /// A cold solve on the smoothed models first ([`ModelSet::smoothed`]: C1 costate equations,
+    /// so no continuation step stalls at a layer boundary or a wind knot), then Newton on `set`'s
+    /// own models from that solution (the optimum moves by about a pound). Where either fails,
+    /// [`Planner::cold`] on `set` itself, as before (the iterations spent are counted). A set
+    /// that is already smooth is solved directly.
+    fn cold_smoothed_first(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        base: &OcpSettings,
+        goal: &Params,
+        sc: &Scenario,
+    ) -> Result<(ColdStartReport, String), PlanError> {
+        let smooth = set.clone().smoothed();
+        if smooth.atmosphere == set.atmosphere && smooth.wind == set.wind {
+            return self.cold(set, scales, base, goal, sc);
+        }
+        let spent = match self.cold(&smooth, scales, base, goal, sc) {
+            Ok((mut r, start)) => {
+                let settings = OcpSettings {
+                    eps_roll: goal_eps_roll(goal),
+                    ..*base
+                };
+                let a = goal.ascent(set.models(), scales, &settings)?;
+                let polish = self.ws.solve(&a, &default_bvp_settings())?;
+                r.newton_iterations += polish.iterations;
+                if polish.converged() {
+                    r.last = polish;
+                    return Ok((
+                        r,
+                        format!("{start} on the smoothed models, then the exact ones"),
+                    ));
+                }
+                r.newton_iterations
+            }
+            Err(PlanError::NotConverged { iterations, .. }) => iterations,
+            Err(e) => return Err(e),
+        };
+        let (mut r, start) = self
+            .cold(set, scales, base, goal, sc)
+            .map_err(|e| match e {
+                PlanError::NotConverged {
+                    status,
+                    iterations,
+                    link,
+                    reached,
+                    reason,
+                } => PlanError::NotConverged {
+                    status,
+                    iterations: iterations + spent,
+                    link,
+                    reached,
+                    reason,
+                },
+                e => e,
+            })?;
+        r.newton_iterations += spent;
+        Ok((r, start))
+    }
+
     fn cold(
         &mut self,
         set: &ModelSet,
