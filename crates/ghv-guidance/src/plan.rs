@@ -1007,7 +1007,6 @@ impl Planner {
             .map_err(crate::ScenarioError::from)?)
     }
 
-    /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
     /// A cold solve on the smoothed models first ([`ModelSet::smoothed`]: C1 costate equations,
     /// so no continuation step stalls at a layer boundary or a wind knot), then Newton on `set`'s
     /// own models from that solution (the optimum moves by about a pound). Where either fails,
@@ -1068,6 +1067,7 @@ impl Planner {
         Ok((r, start))
     }
 
+    /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
     fn cold(
         &mut self,
         set: &ModelSet,
