@@ -1045,24 +1045,12 @@ impl Planner {
             Err(PlanError::NotConverged { iterations, .. }) => iterations,
             Err(e) => return Err(e),
         };
-        let (mut r, start) = self
-            .cold(set, scales, base, goal, sc)
-            .map_err(|e| match e {
-                PlanError::NotConverged {
-                    status,
-                    iterations,
-                    link,
-                    reached,
-                    reason,
-                } => PlanError::NotConverged {
-                    status,
-                    iterations: iterations + spent,
-                    link,
-                    reached,
-                    reason,
-                },
-                e => e,
-            })?;
+        let (mut r, start) = self.cold(set, scales, base, goal, sc).map_err(|mut e| {
+            if let PlanError::NotConverged { iterations, .. } = &mut e {
+                *iterations += spent;
+            }
+            e
+        })?;
         r.newton_iterations += spent;
         Ok((r, start))
     }
