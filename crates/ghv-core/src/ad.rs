@@ -482,6 +482,15 @@ impl<const N: usize> Dual<N> {
     pub const fn constant(v: f64) -> Self {
         Self { v, g: [0.0; N] }
     }
+    /// The value and first partials of a jet in `K <= N` variables, zero in the others (as
+    /// [`Jet::embed`], dropping the second partials).
+    pub fn first_order_of<const K: usize>(j: &Jet<K>) -> Self {
+        let mut d = Self::constant(j.v);
+        for i in 0..K.min(N) {
+            d.g[i] = j.g[i];
+        }
+        d
+    }
     /// The independent variable number `i` with value `v`.
     pub fn variable(v: f64, i: usize) -> Self {
         let mut d = Self::constant(v);

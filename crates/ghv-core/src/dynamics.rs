@@ -17,7 +17,7 @@
 use crate::ad::{v3, Jet, Scalar};
 use crate::atmosphere::Atmosphere;
 use crate::units::{speed_unit_ft_s, time_unit_s, Scales, R0_FT};
-use crate::vehicle::{Aerodynamics, Engine};
+use crate::vehicle::{AeroSample, Aerodynamics, Engine, EngineSample};
 use crate::wind::{Wind, WindSample};
 use crate::Error;
 
@@ -329,30 +329,8 @@ pub fn forces<S: Scalar>(
 ) -> Result<Forces<S>, Error> {
     let (rho, vr_ft, mach) = (c.rho, c.vr_ft, c.mach);
     if S::HAS_DERIVATIVES {
-        let (m, a) = (mach.value(), alpha.value());
-        // First-order scalars ask the models for first partials only.
-        let (aero, eng) = if S::SECOND_ORDER {
-            (
-                models.aero.coefficients(m, a)?,
-                models
-                    .engine
-                    .sample(rho.value(), vr_ft.value(), m, a, throttle)?,
-            )
-        } else {
-            (
-                models.aero.coefficients_first_order(m, a)?,
-                models
-                    .engine
-                    .sample_first_order(rho.value(), vr_ft.value(), m, a, throttle)?,
-            )
-        };
-        let e_in = [rho, vr_ft, mach, alpha];
-        Ok(Forces {
-            ca: S::lift(&aero.ca, &[mach, alpha]),
-            cn: S::lift(&aero.cn, &[mach, alpha]),
-            thrust: S::lift(&eng.thrust_lbf, &e_in),
-            flow: S::lift(&eng.fuel_flow_slug_s, &e_in),
-        })
+        let s = ModelSample::at(models, c, alpha.value(), throttle, S::SECOND_ORDER)?;
+        Ok(s.lift(rho, vr_ft, mach, alpha))
     } else {
         // Plain values: the models' fast paths, no partials.
         let aero = models
@@ -372,6 +350,123 @@ pub fn forces<S: Scalar>(
             flow: S::cst(eng.fuel_flow_slug_s),
         })
     }
+}
+
+/// The aerodynamic and engine models sampled once with their partials in their own inputs, so
+/// one sample serves jets of several orders ([`ModelSample::lift`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ModelSample {
+    /// C_A and C_N with partials in (Mach, alpha).
+    pub aero: AeroSample,
+    /// Thrust and fuel flow with partials in (density, relative speed, Mach, alpha).
+    pub engine: EngineSample,
+}
+
+impl ModelSample {
+    /// Samples the models at the values of a flight condition and `alpha`; with
+    /// `second_order` false the models may leave their second partials zero.
+    #[inline(always)]
+    pub fn at<S: Scalar>(
+        models: &Models<'_>,
+        c: &FlightCondition<S>,
+        alpha: f64,
+        throttle: f64,
+        second_order: bool,
+    ) -> Result<Self, Error> {
+        let (rho, vr, m) = (c.rho.value(), c.vr_ft.value(), c.mach.value());
+        Ok(if second_order {
+            Self {
+                aero: models.aero.coefficients(m, alpha)?,
+                engine: models.engine.sample(rho, vr, m, alpha, throttle)?,
+            }
+        } else {
+            Self {
+                aero: models.aero.coefficients_first_order(m, alpha)?,
+                engine: models
+                    .engine
+                    .sample_first_order(rho, vr, m, alpha, throttle)?,
+            }
+        })
+    }
+
+    /// The model outputs as scalars of type `S`, composed with their inputs.
+    #[inline(always)]
+    pub fn lift<S: Scalar>(&self, rho: S, vr_ft: S, mach: S, alpha: S) -> Forces<S> {
+        let e_in = [rho, vr_ft, mach, alpha];
+        Forces {
+            ca: S::lift(&self.aero.ca, &[mach, alpha]),
+            cn: S::lift(&self.aero.cn, &[mach, alpha]),
+            thrust: S::lift(&self.engine.thrust_lbf, &e_in),
+            flow: S::lift(&self.engine.fuel_flow_slug_s, &e_in),
+        }
+    }
+}
+
+/// The costates projected on the flight condition: what P . f needs of the state once the
+/// control is left out ([`costate_rate`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostateProjections<S> {
+    /// Pr . V + (Pv . r) g_r: the terms of P . f that no control changes.
+    pub free: S,
+    /// Pv . 1_Vr.
+    pub along: S,
+    /// Pv . e1.
+    pub e1: S,
+    /// Pv . e2.
+    pub e2: S,
+    /// Pm (a plain number: the costates are constants here).
+    pub pm: f64,
+}
+
+impl<S: Scalar> CostateProjections<S> {
+    /// The projections of the costates `p` = (Pr, Pv, Pm) at flight condition `c`.
+    #[inline(always)]
+    pub fn of(c: &FlightCondition<S>, p: &[f64; 7]) -> Self {
+        let dot = |a: &[S; 3], o: usize| a[0] * p[o] + a[1] * p[o + 1] + a[2] * p[o + 2];
+        Self {
+            free: dot(&c.v, 0) + dot(&c.r, 3) * c.grav,
+            along: dot(&c.one_vr, 3),
+            e1: dot(&c.e1, 3),
+            e2: dot(&c.e2, 3),
+            pm: p[6],
+        }
+    }
+
+    /// The same projections with every scalar mapped by `f`.
+    pub fn map<T>(&self, f: impl Fn(S) -> T) -> CostateProjections<T> {
+        CostateProjections {
+            free: f(self.free),
+            along: f(self.along),
+            e1: f(self.e1),
+            e2: f(self.e2),
+            pm: self.pm,
+        }
+    }
+}
+
+/// P . f for the equations of [`rates_on_side`], summed term by term on the projections `q`
+/// instead of forming f: Eq. (3.24) dotted with Pr, Eq. (3.25) with Pv (the body axes enter only
+/// through Pv . 1_b and Pv . 1_n) and Eq. (3.26) with Pm. Equal to `P . rates(..)` to rounding
+/// (test `costate_rate_is_p_dot_f`); over second-order jets it is the cheap way to the Hessian
+/// of H, since no 3-vector of jets is formed.
+#[inline(always)]
+pub fn costate_rate<S: Scalar>(
+    env: &Environment,
+    reference_area_ft2: f64,
+    q: &CostateProjections<S>,
+    qbar: S,
+    inv_w: S,
+    u: &Control<S>,
+    f: &Forces<S>,
+) -> S {
+    let q_side = q.e1 * u.roll.cos() + q.e2 * u.roll.sin();
+    let (sa, ca) = (u.alpha.sin(), u.alpha.cos());
+    let q_b = q.along * ca + q_side * sa;
+    let q_n = q_side * ca - q.along * sa;
+    let qs_w = qbar * reference_area_ft2 * inv_w;
+    let axial = f.thrust * inv_w - qs_w * f.ca;
+    q.free + axial * q_b + qs_w * f.cn * q_n
+        - f.flow * (q.pm * time_unit_s() / env.scales.mass0_slug())
 }
 
 /// The state derivative from a flight condition, a control and the model outputs there.

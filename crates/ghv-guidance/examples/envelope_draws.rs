@@ -10,8 +10,8 @@
 //!   onto it in warm steps towards 8.5 deg (the alpha-bound gap of issue 11).
 //!
 //! `cargo run --release -p ghv-guidance --example envelope_draws -- [--seed S] [--n N]
-//! [--survey | --gap HF] [--smooth] [K ...]` (no K: every draw of the N; `--smooth` plans on
-//! `ModelSet::smoothed`).
+//! [--survey | --gap HF] [--smooth] [--verbose] [K ...]` (no K: every draw of the N; `--smooth`
+//! plans on `ModelSet::smoothed`; `--verbose` prints each continuation step).
 
 use ghv_core::ocp::atlas::{nearest_entries, ATLAS};
 use ghv_guidance::atlas::{atlas_params, envelope_scenarios};
@@ -24,12 +24,14 @@ fn main() {
     let mut survey = false;
     let mut gap: Option<f64> = None;
     let mut smooth = false;
+    let mut verbose = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seed" => seed = args.next().and_then(|v| v.parse().ok()).unwrap_or(seed),
             "--survey" => survey = true,
             "--smooth" => smooth = true,
+            "--verbose" => verbose = true,
             "--gap" => gap = args.next().and_then(|v| v.parse().ok()),
             "--n" => n = args.next().and_then(|v| v.parse().ok()).unwrap_or(n),
             k => pick.extend(k.parse::<usize>().ok()),
@@ -50,6 +52,7 @@ fn main() {
         pick
     };
     let mut planner = Planner::new();
+    planner.verbose = verbose;
     if smooth {
         planner.models = planner.models.clone().smoothed();
     }

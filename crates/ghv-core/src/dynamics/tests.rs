@@ -607,6 +607,108 @@ fn jet_gradients_match_central_differences() {
     std::println!("Jet<9> gradients vs central differences: max relative difference {worst:.2e}");
 }
 
+/// `costate_rate` (P . f summed on the costates' projections) equals P . f with f from
+/// `rates`, to rounding, over random states, costates and controls with winds on a rotating
+/// Earth: the value in plain numbers, the value, gradient and Hessian over jets in
+/// (r, V, m, alpha, roll) against the jets of `P . rates`.
+#[test]
+fn costate_rate_is_p_dot_f() {
+    let env = Environment::new(W0_LB, true);
+    let (aero, engine) = ghame();
+    let wind = WindTable::guidance().unwrap();
+    let models = Models {
+        atmosphere: &US76,
+        aero: &aero,
+        engine: &engine,
+        wind: &wind,
+    };
+    let area = aero.reference_area_ft2();
+    let mut seed = 0x0C05_7A7Eu64;
+    let mut uniform = |lo: f64, hi: f64| {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let mut worst = 0.0_f64;
+    for _ in 0..200 {
+        let r = frames::position(
+            1.0 + uniform(60_000.0, 200_000.0) / R0_FT,
+            uniform(-50.0, 50.0) * D,
+            uniform(-180.0, 180.0) * D,
+        );
+        let v_rel = frames::velocity(
+            &r,
+            env.scales.speed(uniform(4_000.0, 16_000.0)),
+            uniform(-5.0, 10.0) * D,
+            uniform(0.0, 360.0) * D,
+        )
+        .unwrap();
+        let v = frames::inertial_velocity(&r, &v_rel, env.omega);
+        let x = state(&r, &v, uniform(0.7, 1.0));
+        let p: [f64; 7] = core::array::from_fn(|_| uniform(-3.0, 3.0));
+        let (alpha, roll) = (uniform(-2.0, 20.0) * D, uniform(-3.0, 3.0));
+        let throttle = uniform(0.2, 2.0);
+        // Plain numbers.
+        let c = flight_condition(&models, &env, &x).unwrap();
+        let u = Control { alpha, roll };
+        let f = forces(&models, &c, alpha, throttle).unwrap();
+        let dx = rates(&env, area, &c, &u, &f);
+        let q = CostateProjections::of(&c, &p);
+        let h = costate_rate(&env, area, &q, c.qbar, c.inv_w, &u, &f);
+        let (mut want, mut mag) = (0.0, 0.0);
+        for i in 0..7 {
+            want += p[i] * dx[i];
+            mag += (p[i] * dx[i]).abs();
+        }
+        assert!(
+            (h - want).abs() <= 1e-14 * mag,
+            "H {h} against P . f {want}"
+        );
+        // Jets.
+        let xj: [Jet<9>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
+        let uj = Control {
+            alpha: Jet::variable(alpha, 7),
+            roll: Jet::variable(roll, 8),
+        };
+        let cj = flight_condition(&models, &env, &xj).unwrap();
+        let fj = forces(&models, &cj, uj.alpha, throttle).unwrap();
+        let dxj = rates(&env, area, &cj, &uj, &fj);
+        let hj = costate_rate(
+            &env,
+            area,
+            &CostateProjections::of(&cj, &p),
+            cj.qbar,
+            cj.inv_w,
+            &uj,
+            &fj,
+        );
+        for k in 0..9 {
+            let (mut g, mut gm) = (0.0, 0.0);
+            for i in 0..7 {
+                g += p[i] * dxj[i].g[k];
+                gm += (p[i] * dxj[i].g[k]).abs();
+            }
+            assert!((hj.g[k] - g).abs() <= 1e-13 * gm, "dH/dy_{k}");
+            for l in 0..9 {
+                let (mut hh, mut hm) = (0.0, 0.0);
+                for i in 0..7 {
+                    hh += p[i] * dxj[i].h[k][l];
+                    hm += (p[i] * dxj[i].h[k][l]).abs();
+                }
+                let err = (hj.h[k][l] - hh).abs() / hm.max(f64::MIN_POSITIVE);
+                worst = worst.max(err);
+                assert!(
+                    err <= 1e-13,
+                    "d2H/dy_{k}dy_{l}: {} against {hh}",
+                    hj.h[k][l]
+                );
+            }
+        }
+    }
+    std::println!("costate_rate vs P . rates: worst Hessian error {worst:.2e} of the terms' sum");
+}
+
 // ------------------------------------------------------------------------------------------
 // Bad input.
 

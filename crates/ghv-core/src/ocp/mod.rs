@@ -8,9 +8,10 @@
 //! do (see [`right_bc`]).
 //!
 //! The costate equations P' = -dH/dx (their hand expansions are Eq. (4.13) to Eq. (4.15); see
-//! [`rhs_at`]) and every Jacobian come from second-order
-//! forward automatic differentiation of the equations of motion ([`crate::ad::Jet`]) with the
-//! control (alpha, roll) held fixed; the dependence of the optimal control on (x, P) enters the
+//! [`rhs_at`]) and every Jacobian come from forward automatic differentiation of the equations
+//! of motion with the control (alpha, roll) held fixed: first order for f ([`crate::ad::Dual`]),
+//! second order ([`crate::ad::Jet`]) for the Hessian of H = P . f alone, summed term by term
+//! ([`crate::dynamics::costate_rate`]); the dependence of the optimal control on (x, P) enters the
 //! Newton Jacobian through the implicit-function theorem on dH/du = 0. Another vehicle or engine
 //! therefore needs no new derivation (Sec. 6.6).
 //!
@@ -60,7 +61,8 @@ mod workspace;
 
 use crate::ad::{v3, Dual, Jet};
 use crate::dynamics::{
-    flight_condition, forces, inverse_weight, rates, state_derivative, Control, Environment, Models,
+    costate_rate, flight_condition, inverse_weight, rates, state_derivative, Control,
+    CostateProjections, Environment, ModelSample, Models,
 };
 use crate::Error;
 use nalgebra::SVector;
@@ -202,7 +204,9 @@ pub struct PointDerivs {
     pub huu: [[f64; 2]; 2],
 }
 
-/// Evaluates [`PointDerivs`] by a second-order jet in (x, alpha, roll).
+/// Evaluates [`PointDerivs`]: f and its first partials by a first-order jet in
+/// (x, alpha, roll), the second partials of H = P . f by a second-order jet of H alone
+/// ([`costate_rate`]: P is constant, so the Hessians of the seven f_i are never formed).
 pub fn point_derivs(
     a: &Ascent<'_>,
     x: &[f64; 7],
@@ -211,16 +215,39 @@ pub fn point_derivs(
 ) -> Result<PointDerivs, Error> {
     Error::finite("roll", u.roll)?;
     // The flight condition depends on (r, V) alone but for the weight: its jets are computed
-    // in those six variables and padded to nine (the same entries; half the work).
+    // in those six variables once and padded to nine for both orders.
     let x6: [Jet<6>; 7] = core::array::from_fn(|i| Jet::variable(x[i], i));
-    let mut c = flight_condition(&a.models, &a.env, &x6)?.map(|s| Jet::<9>::embed(&s));
-    c.inv_w = inverse_weight(&a.env, Jet::<9>::variable(x[6], 6));
-    let us = Control {
+    let c6 = flight_condition(&a.models, &a.env, &x6)?;
+    let sample = ModelSample::at(&a.models, &c6, u.alpha, a.settings.throttle, true)?;
+    let area = a.models.aero.reference_area_ft2();
+
+    // f, df/dx, df/du (first order).
+    let mut c1 = c6.map(|j| Dual::<9>::first_order_of(&j));
+    c1.inv_w = inverse_weight(&a.env, Dual::<9>::variable(x[6], 6));
+    let u1 = Control {
+        alpha: Dual::<9>::variable(u.alpha, 7),
+        roll: Dual::<9>::variable(u.roll, 8),
+    };
+    let forces1 = sample.lift(c1.rho, c1.vr_ft, c1.mach, u1.alpha);
+    let f = rates(&a.env, area, &c1, &u1, &forces1);
+
+    // d2H/d(x, u)2 (second order, of the scalar H).
+    let e = |j: Jet<6>| Jet::<9>::embed(&j);
+    let q = CostateProjections::of(&c6, p).map(e);
+    let u2 = Control {
         alpha: Jet::<9>::variable(u.alpha, 7),
         roll: Jet::<9>::variable(u.roll, 8),
     };
-    let forces = forces(&a.models, &c, us.alpha, a.settings.throttle)?;
-    let f = rates(&a.env, a.models.aero.reference_area_ft2(), &c, &us, &forces);
+    let alpha = u2.alpha;
+    let forces2 = sample.lift(e(c6.rho), e(c6.vr_ft), e(c6.mach), alpha);
+    let inv_w = inverse_weight(&a.env, Jet::<9>::variable(x[6], 6));
+    let h2 = costate_rate(&a.env, area, &q, e(c6.qbar), inv_w, &u2, &forces2);
+    if !h2.is_finite() {
+        return Err(Error::NonFinite {
+            what: "Hamiltonian",
+        });
+    }
+
     let mut d = PointDerivs {
         f: [0.0; 7],
         fx: [[0.0; 7]; 7],
@@ -234,7 +261,7 @@ pub fn point_derivs(
     };
     for i in 0..7 {
         let fi = &f[i];
-        if !fi.is_finite() {
+        if !(fi.v.is_finite() && fi.g.iter().all(|g| g.is_finite())) {
             return Err(Error::NonFinite {
                 what: "equations of motion",
             });
@@ -245,21 +272,17 @@ pub fn point_derivs(
         for k in 0..7 {
             d.fx[i][k] = fi.g[k];
             d.hx[k] += p[i] * fi.g[k];
-            for l in 0..7 {
-                d.hxx[k][l] += p[i] * fi.h[k][l];
-            }
-            for l in 0..2 {
-                d.hxu[k][l] += p[i] * fi.h[k][7 + l];
-            }
         }
         for l in 0..2 {
             d.fu[i][l] = fi.g[7 + l];
             d.hu[l] += p[i] * fi.g[7 + l];
-            for q in 0..2 {
-                d.huu[l][q] += p[i] * fi.h[7 + l][7 + q];
-            }
         }
     }
+    for k in 0..7 {
+        d.hxx[k].copy_from_slice(&h2.h[k][..7]);
+        d.hxu[k] = [h2.h[k][7], h2.h[k][8]];
+    }
+    d.huu = [[h2.h[7][7], h2.h[7][8]], [h2.h[8][7], h2.h[8][8]]];
     let s = &a.settings;
     let da = u.alpha - s.alpha_ref;
     d.h -= 0.5 * s.eps_alpha * da * da;

@@ -328,11 +328,15 @@ fn random_point(
 
 #[test]
 fn point_derivs_equal_the_full_jets() {
-    // The (r, V) condition computed in six variables and padded must give every entry that
-    // the whole evaluation in nine gives: the same operations on the same partials.
+    // f and its first partials come from the same operations on the same partials as the full
+    // Jet<9> evaluation (the (r, V) condition computed in six variables and padded): f equal to
+    // the last bit, its partials to rounding. The Hessian of H comes from a jet of H alone (`costate_rate`), a different
+    // order of the same sums: equal to rounding, i.e. within a few ulps of the sum of the
+    // magnitudes of the terms p_i d2f_i.
     use crate::ad::Jet;
     let mut fx = Fixture::new();
     let mut uniform = lcg(0xD1FF);
+    let mut worst = 0.0_f64;
     for case in 0..300 {
         let (env, x, p, settings) = random_point(&mut fx, &mut uniform, case);
         let mut a = ascent(fx.models(), env, x);
@@ -350,36 +354,49 @@ fn point_derivs_equal_the_full_jets() {
         let (f, _) = state_derivative(&a.models, &env, &xs, &us, settings.throttle).unwrap();
         for i in 0..7 {
             assert_eq!(d.f[i], f[i].v, "f_{i} at case {case}");
-            for k in 0..7 {
-                assert_eq!(d.fx[i][k], f[i].g[k], "df_{i}/dx_{k} at case {case}");
-            }
-            for l in 0..2 {
-                assert_eq!(d.fu[i][l], f[i].g[7 + l], "df_{i}/du_{l} at case {case}");
+            // The gradient's scale: the weight's reciprocal divides differently over first-order
+            // duals than over jets (a rounding apart).
+            let g_scale = f[i].g.iter().fold(0.0_f64, |m, g| m.max(libm::fabs(*g)));
+            for k in 0..9 {
+                let got = if k < 7 { d.fx[i][k] } else { d.fu[i][k - 7] };
+                assert!(
+                    libm::fabs(got - f[i].g[k]) <= 1e-14 * g_scale,
+                    "df_{i}/dy_{k} at case {case}: {got} against {}",
+                    f[i].g[k]
+                );
             }
         }
-        // The Hessian of H, summed in the same order as `point_derivs` sums it.
+        // The regularization's own second derivatives, as `point_derivs` subtracts them.
+        let reg = [settings.eps_alpha, settings.eps_roll];
         for k in 0..9 {
             for l in 0..9 {
-                let mut h = 0.0;
+                let (mut h, mut mag) = (0.0, 0.0);
                 for i in 0..7 {
                     h += p[i] * f[i].h[k][l];
+                    mag += libm::fabs(p[i] * f[i].h[k][l]);
                 }
                 let got = match (k < 7, l < 7) {
                     (true, true) => d.hxx[k][l],
                     (true, false) => d.hxu[k][l - 7],
                     (false, true) => continue,
                     (false, false) => {
-                        // The regularization's own second derivative, as subtracted there.
                         if k == l {
-                            h -= [settings.eps_alpha, settings.eps_roll][k - 7];
+                            h -= reg[k - 7];
+                            mag += reg[k - 7];
                         }
                         d.huu[k - 7][l - 7]
                     }
                 };
-                assert_eq!(got, h, "d2H/dy_{k}dy_{l} at case {case}");
+                let err = libm::fabs(got - h) / mag.max(f64::MIN_POSITIVE);
+                worst = worst.max(err);
+                assert!(
+                    err <= 1e-13,
+                    "d2H/dy_{k}dy_{l} at case {case}: {got} against {h} (terms {mag:.3e})"
+                );
             }
         }
     }
+    std::println!("Hessian of H alone vs the full jets: worst error {worst:.2e} of the terms' sum");
     // A non-finite control is refused, as the full evaluation refuses it.
     let (env, x, p, _) = random_point(&mut fx, &mut uniform, 0);
     let a = ascent(fx.models(), env, x);
