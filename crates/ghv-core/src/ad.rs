@@ -223,7 +223,7 @@ impl<const N: usize> Neg for Jet<N> {
 
 impl<const N: usize> Mul for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: Self) -> Self {
         let mut out = Self::constant(self.v * o.v);
         for i in 0..N {

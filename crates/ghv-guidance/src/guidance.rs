@@ -78,8 +78,11 @@ pub const RETRY_MIX_EPS: f64 = 1e-3;
 pub const ACCEPT_RESIDUAL: f64 = 1e-7;
 
 /// Real-time iterations: the one Newton step's plan is flown when its `max |E|` is at most
-/// this (nondimensional)...
-pub const RTI_ACCEPT_RESIDUAL: f64 = 1e-5;
+/// this (nondimensional)... A safeguard against a step that lands far from the solution, not a
+/// convergence test: the next cycle's step goes on from the flown plan (on the 13 closed-loop
+/// cases 1e-3 against 1e-5 flies every cycle but the constrained 16,000 ft/s case's few on one
+/// step, final weights within 0.2 lb; README, real-time cycle).
+pub const RTI_ACCEPT_RESIDUAL: f64 = 1e-3;
 /// ...and at most this fraction of the moved plan's `max |E|` (the step contracts).
 pub const RTI_CONTRACTION: f64 = 0.5;
 
@@ -909,13 +912,12 @@ impl Guidance {
     /// [`RETRY_NEWTON_ITERATIONS`] iterations). All attempts together spend at most
     /// `max_cycle_iterations` Newton iterations: the cycle's budget, and the worst case.
     ///
-    /// With `real_time_iterations` a cycle first takes one Newton step (fresh Jacobian) of the
-    /// main attempt on the moved plan and flies it when the convergence monitor accepts it:
-    /// `max |E|` after the step at most [`RTI_ACCEPT_RESIDUAL`] and at most [`RTI_CONTRACTION`]
-    /// times the moved plan's. Otherwise the attempts above run from the moved plan again (the
-    /// step's iteration counts against the budget). Off by default: on the guidance validation
-    /// it halves the nominal loop's Newton iterations but loses up to 8.8 lb and adds failed
-    /// cycles under the density sinusoid (README, closed-loop table).
+    /// With `real_time_iterations` (the default) a cycle first takes one Newton step (fresh
+    /// Jacobian) of the main attempt on the moved plan and flies it when the convergence monitor
+    /// accepts it: `max |E|` after the step at most [`RTI_ACCEPT_RESIDUAL`] and at most
+    /// [`RTI_CONTRACTION`] times the moved plan's. Otherwise the main attempt goes on from the
+    /// step's iterate (the step's iteration counts against the budget) and the retry starts
+    /// from the moved plan again (README, closed-loop table).
     pub fn replan(&mut self, nav: &NavState) -> CycleInfo {
         let t = nav.t_s;
         let x = match self.accept(nav) {
@@ -1058,6 +1060,9 @@ impl Guidance {
         };
         let budget = self.cycle_budget;
         let idle = 1 - self.active;
+        // The refused step's iterate is where the main attempt goes on (the same problem, one
+        // Newton iteration further than the moved plan: repeating that iteration is waste).
+        let mut stepped = false;
         if self.cfg.real_time_iterations && budget > 0 {
             // One Newton step (fresh Jacobian, one of the cycle budget's iterations) of the main
             // attempt on the moved plan; the convergence monitor flies it only when it contracts
@@ -1070,6 +1075,7 @@ impl Guidance {
             };
             if let Some(r) = self.one_step(t_s, x, free_i, search, to_go_s, &one) {
                 total += r.iterations;
+                stepped = true;
                 let r0 = r.history().first().copied().unwrap_or(f64::INFINITY);
                 let ok = r.converged()
                     || (r.status == BvpStatus::MaxIterations
@@ -1089,13 +1095,15 @@ impl Guidance {
         }
         // Chord iterations: the first Jacobian's factorization reused while the residual falls.
         let mut newton = warm_bvp_settings();
-        for &(search, free_i, cap, attempt) in attempts.iter() {
+        for (i, &(search, free_i, cap, attempt)) in attempts.iter().enumerate() {
             newton.max_iterations = cap.min(budget.saturating_sub(total));
             if newton.max_iterations == 0 {
                 return Err((CycleOutcome::BudgetSpent, total, last.1));
             }
-            self.warm_start(t_s, free_i, to_go_s)
-                .map_err(|e| (CycleOutcome::Model(e), total, f64::INFINITY))?;
+            if !(stepped && i == 0) {
+                self.warm_start(t_s, free_i, to_go_s)
+                    .map_err(|e| (CycleOutcome::Model(e), total, f64::INFINITY))?;
+            }
             let settings = self.replan_settings(search, free_i);
             let a = Ascent {
                 models: self.models.models(),
