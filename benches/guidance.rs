@@ -8,6 +8,9 @@
 //! timed call is the whole slow-loop call: the navigation checks, the cycle decisions (due,
 //! open-loop tail, free or held final time), the warm start, the attempts and the plan swap.
 //!
+//! `guidance/cycle_m100_baseline_simd`: the same with the hot loops' baseline (SSE2) copies
+//! (`ghv_core::cpu`), for the AVX2 copies' gain in one run.
+//!
 //! `guidance/command`: the fast loop, [`Guidance::command`] at that state after the re-plan
 //! (the held first attitude plus the q-bar throttle law on the planning models).
 
@@ -63,6 +66,21 @@ fn bench(c: &mut Criterion) {
             BatchSize::PerIteration,
         )
     });
+    // The same cycle on the baseline (SSE2) copies of the hot loops (`ghv_core::cpu`): the
+    // AVX2 copies' gain in one run; the numbers are the same.
+    ghv_core::cpu::set_baseline_only(true);
+    grp.bench_function("cycle_m100_baseline_simd", |b| {
+        b.iter_batched_ref(
+            fresh,
+            |g| {
+                let info = g.replan(&nav);
+                assert!(info.outcome.converged(), "{info:?}");
+                black_box(g.plan().final_mass)
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    ghv_core::cpu::set_baseline_only(false);
     let mut g = fresh();
     let info = g.replan(&nav);
     assert!(info.outcome.converged(), "{info:?}");

@@ -165,6 +165,10 @@ fn help(cmd: Option<Cmd>) -> String {
     if cmds.contains(&Cmd::Campaign) {
         let _ = w.write_str(&campaign_help());
     }
+    let _ = writeln!(
+        w,
+        "\nenvironment:\n  GHV_SIMD=baseline  the hot loops' baseline (SSE2) copies instead of the AVX2 ones\n                     (the same numbers; e.g. for valgrind, which does not decode all of AVX)"
+    );
     let _ = writeln!(w, "\nexit codes:");
     for c in &cmds {
         let _ = w.write_str(exit_help(*c, cmd.is_none()));
@@ -465,6 +469,11 @@ fn exit_help(c: Cmd, named: bool) -> &'static str {
 }
 
 fn main() -> ExitCode {
+    // `GHV_SIMD=baseline`: the hot loops' baseline (SSE2) copies instead of the AVX2 ones (the
+    // same numbers; for comparisons and for profilers that do not decode AVX, e.g. valgrind).
+    if std::env::var("GHV_SIMD").is_ok_and(|v| v == "baseline") {
+        ghv_core::cpu::set_baseline_only(true);
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(first) = args.first().map(String::as_str) else {
         eprintln!("{}", usage());

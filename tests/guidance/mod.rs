@@ -266,14 +266,16 @@ fn smoothed_planning_models_do_not_stall() {
     );
 }
 
-/// The cycle budget hit on purpose: with 2 Newton iterations per cycle under density x0.9 most
-/// re-plans fail; every cycle stays within the budget, each failure keeps the last good plan
-/// (finite commands), and the run completes.
+/// The cycle budget hit on purpose: with 2 Newton iterations per cycle under density x0.9 and
+/// full re-solves (real-time iterations off: one accepted step a cycle would never reach the
+/// cap) most re-plans fail; every cycle stays within the budget, each failure keeps the last
+/// good plan (finite commands), and the run completes.
 #[test]
 #[ignore = "cold plan + one simulation (~15 s in release)"]
 fn cycle_budget_hit_on_purpose() {
     let mut sc = windy("budget of 2 iterations");
     sc.truth.density_factor = 0.9;
+    sc.guidance.real_time_iterations = false;
     sc.guidance.max_cycle_iterations = 2;
     let r = simulate(&sc, &closed()).expect("the run completes");
     eprintln!("{}", line("budget 2", &r));

@@ -86,6 +86,7 @@ impl<const N: usize> Jet<N> {
 
     /// Composes an outer jet in `K` inputs with the `K` inner jets that give those inputs:
     /// the second-order chain rule for `f(u_1(x), ..., u_K(x))`.
+    #[inline(always)]
     pub fn chain<const K: usize>(outer: &Jet<K>, inner: &[Jet<N>; K]) -> Self {
         let mut out = Self::constant(outer.v);
         for a in 0..K {
@@ -244,7 +245,7 @@ impl<const N: usize> Mul for Jet<N> {
 
 impl<const N: usize> Div for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::suspicious_arithmetic_impl)] // a / b = a * (1/b), with the jet of 1/b
     fn div(self, o: Self) -> Self {
         self * o.recip()
@@ -413,12 +414,12 @@ pub mod v3 {
     use super::Scalar;
 
     /// Dot product.
-    #[inline]
+    #[inline(always)]
     pub fn dot<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> S {
         a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     }
     /// Cross product.
-    #[inline]
+    #[inline(always)]
     pub fn cross<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> [S; 3] {
         [
             a[1] * b[2] - a[2] * b[1],
@@ -427,32 +428,32 @@ pub mod v3 {
         ]
     }
     /// Euclidean norm.
-    #[inline]
+    #[inline(always)]
     pub fn norm<S: Scalar>(a: &[S; 3]) -> S {
         dot(a, a).sqrt()
     }
     /// `a * s`.
-    #[inline]
+    #[inline(always)]
     pub fn scale<S: Scalar>(a: &[S; 3], s: S) -> [S; 3] {
         [a[0] * s, a[1] * s, a[2] * s]
     }
     /// `a + b`.
-    #[inline]
+    #[inline(always)]
     pub fn add<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> [S; 3] {
         [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
     }
     /// `a - b`.
-    #[inline]
+    #[inline(always)]
     pub fn sub<S: Scalar>(a: &[S; 3], b: &[S; 3]) -> [S; 3] {
         [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
     }
     /// Lifts a plain vector to constants.
-    #[inline]
+    #[inline(always)]
     pub fn cst<S: Scalar>(a: &[f64; 3]) -> [S; 3] {
         [S::cst(a[0]), S::cst(a[1]), S::cst(a[2])]
     }
     /// Values of a vector.
-    #[inline]
+    #[inline(always)]
     pub fn value<S: Scalar>(a: &[S; 3]) -> [f64; 3] {
         [a[0].value(), a[1].value(), a[2].value()]
     }

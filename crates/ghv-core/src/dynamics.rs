@@ -84,6 +84,7 @@ pub struct Aux {
 pub type WindFrame<S> = ([S; 3], [S; 3], [S; 3], S);
 
 /// The relative-velocity frame (1_Vr, e1, e2) and |Vr| at position `r`.
+#[inline(always)]
 pub fn wind_frame<S: Scalar>(r: &[S; 3], vr: &[S; 3]) -> Result<WindFrame<S>, Error> {
     let vrn = v3::norm(vr);
     if !(vrn.value() > 1e-12) {
@@ -123,12 +124,14 @@ pub fn body_axes<S: Scalar>(
 
 /// The unit vector 1_s normal to Vr on the lift side of a roll: cos(roll) e1 + sin(roll) e2.
 /// It depends on the roll alone, so a search over alpha at one roll computes it once.
+#[inline(always)]
 pub fn roll_side<S: Scalar>(e1: &[S; 3], e2: &[S; 3], roll: S) -> [S; 3] {
     let (sr, cr) = (roll.sin(), roll.cos());
     v3::add(&v3::scale(e1, cr), &v3::scale(e2, sr))
 }
 
 /// [`body_axes`] from the lift side [`roll_side`] of the roll.
+#[inline(always)]
 pub fn body_axes_on_side<S: Scalar>(one_vr: &[S; 3], side: &[S; 3], alpha: S) -> ([S; 3], [S; 3]) {
     let (sa, ca) = (alpha.sin(), alpha.cos());
     let b = v3::add(&v3::scale(one_vr, ca), &v3::scale(side, sa));
@@ -137,6 +140,7 @@ pub fn body_axes_on_side<S: Scalar>(one_vr: &[S; 3], side: &[S; 3], alpha: S) ->
 }
 
 /// Earth-relative air velocity, Eq. (3.29): V - omega x r - V_wind(r), nondimensional.
+#[inline(always)]
 pub fn air_velocity<S: Scalar>(
     wind: &dyn Wind,
     env: &Environment,
@@ -517,6 +521,7 @@ pub fn rates_on_side<S: Scalar>(
 /// Over [`Jet`] scalars its partials in x are those the costate equations need: the hand
 /// expansions of the text (the partials of rho, Vr, alpha, A, N and T in r, V and m of Sec. 4.1.2
 /// and 5.3, and Appendix B) are never written out.
+#[inline(always)]
 pub fn state_derivative<S: Scalar>(
     models: &Models<'_>,
     env: &Environment,

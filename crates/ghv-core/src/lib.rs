@@ -19,6 +19,7 @@
 pub mod ad;
 pub mod atmosphere;
 pub mod bvp;
+pub mod cpu;
 pub mod dynamics;
 pub mod error;
 pub mod frames;

@@ -247,11 +247,21 @@ impl<const N: usize> RowWindow<N> {
     }
 }
 
-/// Factors the assembled staircase in place. `stages.len()` is `M >= 1`.
-///
-/// Expects `stages[0].tl` rows `0..nl` = left-condition Jacobian, `stages[k].bl | br` =
-/// `dE_{k+1}/dy_k | dE_{k+1}/dy_{k+1}`, `last.m` rows `nl..N` = right-condition Jacobian.
-pub(crate) fn factor<const N: usize>(
+crate::cpu::avx2_copy! {
+    /// Factors the assembled staircase in place. `stages.len()` is `M >= 1`.
+    ///
+    /// Expects `stages[0].tl` rows `0..nl` = left-condition Jacobian, `stages[k].bl | br` =
+    /// `dE_{k+1}/dy_k | dE_{k+1}/dy_{k+1}`, `last.m` rows `nl..N` = right-condition Jacobian.
+    pub(crate) fn factor[const N: usize](
+        stages: &mut [Stage<N>],
+        last: &mut Last<N>,
+        nl: usize,
+    ) -> Result<(), FactorError> = factor_body[N]
+}
+
+/// [`factor`]'s body (inlined into both of its copies).
+#[inline(always)]
+fn factor_body<const N: usize>(
     stages: &mut [Stage<N>],
     last: &mut Last<N>,
     nl: usize,
@@ -372,13 +382,19 @@ pub(crate) fn factor<const N: usize>(
     Ok(())
 }
 
-/// Solves the factored system for the Newton step `dy` with right-hand side `-E` (residuals in
-/// `last.el`, `stages[k].e`, `last.er`). Returns `false` if the step is not finite.
-pub(crate) fn solve<const N: usize>(
-    stages: &mut [Stage<N>],
-    last: &mut Last<N>,
-    nl: usize,
-) -> bool {
+crate::cpu::avx2_copy! {
+    /// Solves the factored system for the Newton step `dy` with right-hand side `-E` (residuals in
+    /// `last.el`, `stages[k].e`, `last.er`). Returns `false` if the step is not finite.
+    pub(crate) fn solve[const N: usize](
+        stages: &mut [Stage<N>],
+        last: &mut Last<N>,
+        nl: usize,
+    ) -> bool = solve_body[N]
+}
+
+/// [`solve`]'s body (inlined into both of its copies).
+#[inline(always)]
+fn solve_body<const N: usize>(stages: &mut [Stage<N>], last: &mut Last<N>, nl: usize) -> bool {
     let m = stages.len();
     let mut w = Rows::<N> {
         t: -last.el,

@@ -651,9 +651,22 @@ pub fn optimal_control(
     })
 }
 
-/// The local maximum of H reached by monotone ascent in (alpha, roll) from `start` (the roll
-/// moved first to the nearer optimal-roll branch when the roll is not regularized).
-pub fn local_control(
+crate::cpu::avx2_copy! {
+    /// The local maximum of H reached by monotone ascent in (alpha, roll) from `start` (the roll
+    /// moved first to the nearer optimal-roll branch when the roll is not regularized).
+    pub fn local_control[](
+        models: &Models<'_>,
+        env: &Environment,
+        s: &OcpSettings,
+        x: &[f64; 7],
+        p: &[f64; 7],
+        start: &ControlSolution,
+    ) -> Result<ControlSolution, Error> = local_control_body[]
+}
+
+/// [`local_control`]'s body (inlined into both of its copies).
+#[inline(always)]
+fn local_control_body(
     models: &Models<'_>,
     env: &Environment,
     s: &OcpSettings,

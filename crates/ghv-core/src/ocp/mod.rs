@@ -204,10 +204,21 @@ pub struct PointDerivs {
     pub huu: [[f64; 2]; 2],
 }
 
-/// Evaluates [`PointDerivs`]: f and its first partials by a first-order jet in
-/// (x, alpha, roll), the second partials of H = P . f by a second-order jet of H alone
-/// ([`costate_rate`]: P is constant, so the Hessians of the seven f_i are never formed).
-pub fn point_derivs(
+crate::cpu::avx2_copy! {
+    /// Evaluates [`PointDerivs`]: f and its first partials by a first-order jet in
+    /// (x, alpha, roll), the second partials of H = P . f by a second-order jet of H alone
+    /// ([`costate_rate`]: P is constant, so the Hessians of the seven f_i are never formed).
+    pub fn point_derivs[](
+        a: &Ascent<'_>,
+        x: &[f64; 7],
+        p: &[f64; 7],
+        u: &Control<f64>,
+    ) -> Result<PointDerivs, Error> = point_derivs_body[]
+}
+
+/// [`point_derivs`]' body (inlined into both of its copies).
+#[inline(always)]
+fn point_derivs_body(
     a: &Ascent<'_>,
     x: &[f64; 7],
     p: &[f64; 7],
@@ -353,13 +364,25 @@ pub fn split(y: &[f64]) -> ([f64; 7], [f64; 7]) {
     )
 }
 
-/// Right-hand side of the scaled BVP, dy/dtau = tf * (f, -dH/dx, 0...), at a point with the
-/// optimal control `sol`; with `jac` the full 19x19 Jacobian too (row-major).
-///
-/// x' = f, Eq. (6.2); P' = -dH/dx, Eq. (4.5), Eq. (4.6), Eq. (4.7) and Eq. (6.3), with dH/dx by
-/// automatic differentiation at fixed control: this replaces the hand expansions Eq. (4.13),
-/// Eq. (4.14) and Eq. (4.15).
-pub fn rhs_at(
+crate::cpu::avx2_copy! {
+    /// Right-hand side of the scaled BVP, dy/dtau = tf * (f, -dH/dx, 0...), at a point with the
+    /// optimal control `sol`; with `jac` the full 19x19 Jacobian too (row-major).
+    ///
+    /// x' = f, Eq. (6.2); P' = -dH/dx, Eq. (4.5), Eq. (4.6), Eq. (4.7) and Eq. (6.3), with dH/dx by
+    /// automatic differentiation at fixed control: this replaces the hand expansions Eq. (4.13),
+    /// Eq. (4.14) and Eq. (4.15).
+    pub fn rhs_at[](
+        a: &Ascent<'_>,
+        y: &[f64; NY],
+        sol: &ControlSolution,
+        out: &mut [f64; NY],
+        jac: Option<&mut [[f64; NY]; NY]>,
+    ) -> Result<(), Error> = rhs_at_body[]
+}
+
+/// [`rhs_at`]'s body (inlined into both of its copies).
+#[inline(always)]
+fn rhs_at_body(
     a: &Ascent<'_>,
     y: &[f64; NY],
     sol: &ControlSolution,

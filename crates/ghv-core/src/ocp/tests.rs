@@ -1093,3 +1093,62 @@ fn relaxed_switch_jacobian_matches_central_differences() {
         (sol.alpha, sol.roll, 0.0)
     );
 }
+
+/// The hot loops' AVX2 copies (`crate::cpu`) give the numbers of their baseline copies bit for
+/// bit: Newton solves from the stored seed to a moved target with winds (block factorization and
+/// substitution, the Jacobian's jets, the residual's duals, step halvings; global then local
+/// control search)
+/// and `point_derivs` at random points, run both ways. Where the CPU has no AVX2 both runs take
+/// the baseline copies (printed).
+#[test]
+fn avx2_copies_are_bit_identical() {
+    use super::seed::seed_params;
+    std::println!("AVX2 copies in use: {}", crate::cpu::use_avx2());
+    let mut fx = Fixture::new();
+    let scales = Scales::new(280_000.0);
+    let mut goal = seed_params();
+    goal.speed += scales.speed(150.0);
+    let run = |baseline: bool, fx: &Fixture| {
+        crate::cpu::set_baseline_only(baseline);
+        let models = fx.models();
+        let mut ws = AscentWorkspace::<101>::new_boxed();
+        let mut out = std::vec::Vec::new();
+        for search in [ControlSearch::Global, ControlSearch::Local] {
+            load_seed(&mut ws, 100).unwrap();
+            let settings = OcpSettings {
+                control_search: search,
+                ..OcpSettings::for_models(&models)
+            };
+            let a = goal.ascent(models, scales, &settings).unwrap();
+            // Converged or not (the winds' plan from the calm seed stalls under the global
+            // search): every iterate, trial and report field must agree.
+            let r = ws.solve(&a, &default_bvp_settings()).unwrap();
+            out.push((r, ws.solution().to_vec(), ws.controls[..=100].to_vec()));
+        }
+        crate::cpu::set_baseline_only(false);
+        out
+    };
+    let (base, avx) = (run(true, &fx), run(false, &fx));
+    let its: std::vec::Vec<_> = base
+        .iter()
+        .map(|(r, _, _)| (r.iterations, r.halvings))
+        .collect();
+    std::println!("(iterations, halvings) of the two solves: {its:?}");
+    assert!(its.iter().all(|&(i, _)| i > 1) && its.iter().any(|&(_, h)| h > 0));
+    assert_eq!(base, avx);
+    let mut uniform = lcg(0xA5A2);
+    for case in 0..100 {
+        let (env, x, p, settings) = random_point(&mut fx, &mut uniform, case);
+        let mut a = ascent(fx.models(), env, x);
+        a.settings = settings;
+        let u = Control {
+            alpha: uniform(-3.0, 21.0) * D,
+            roll: uniform(-4.0, 4.0),
+        };
+        crate::cpu::set_baseline_only(true);
+        let d0 = point_derivs(&a, &x, &p, &u).unwrap();
+        crate::cpu::set_baseline_only(false);
+        let d1 = point_derivs(&a, &x, &p, &u).unwrap();
+        assert_eq!(format!("{d0:?}"), format!("{d1:?}"), "case {case}");
+    }
+}
