@@ -58,6 +58,13 @@ fn main() {
     }
     let mut times = Vec::new();
     for k in ks.into_iter().filter(|&k| k < n) {
+        if verbose {
+            let sc = &draws[k];
+            eprintln!(
+                "draw {k}: {:?}\n  {:?}\n  {:?}",
+                sc.initial, sc.target, sc.constraints
+            );
+        }
         let near = match atlas_params(&draws[k]) {
             Ok(Some(p)) => {
                 let (c, n) = nearest_entries::<3>(ATLAS, &p);

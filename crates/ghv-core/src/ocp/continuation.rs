@@ -196,6 +196,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             }
             newton.max_iterations = cs.newton.max_iterations.min(left);
             let s_next = (s + ds).min(1.0);
+            // The step actually taken: a failure at the clamped end halves that, not the
+            // nominal step (which would retry the same s = 1 until it fell below 1 - s).
+            ds = s_next - s;
             // Predictor: secant through the last two solutions, else the current one.
             if s_prev.is_finite() {
                 let w = (s_next - s) / (s - s_prev);
