@@ -91,23 +91,22 @@ impl<const N: usize> Jet<N> {
         let mut out = Self::constant(outer.v);
         for a in 0..K {
             let fa = outer.g[a];
-            if fa != 0.0 {
-                for i in 0..N {
-                    out.g[i] += fa * inner[a].g[i];
-                    for k in i..N {
-                        out.h[i][k] += fa * inner[a].h[i][k];
-                    }
-                }
-            }
+            // w = sum_b f_ab grad u_b first: the outer Hessian's term costs K N per input
+            // instead of K N (N + 1) / 2.
+            let mut w = [0.0; N];
             for b in 0..K {
                 let fab = outer.h[a][b];
                 if fab != 0.0 {
-                    for i in 0..N {
-                        let ti = fab * inner[a].g[i];
-                        for k in i..N {
-                            out.h[i][k] += ti * inner[b].g[k];
-                        }
+                    for k in 0..N {
+                        w[k] += fab * inner[b].g[k];
                     }
+                }
+            }
+            let (g, h) = (&inner[a].g, &inner[a].h);
+            for i in 0..N {
+                out.g[i] += fa * g[i];
+                for k in i..N {
+                    out.h[i][k] += fa * h[i][k] + g[i] * w[k];
                 }
             }
         }
