@@ -55,7 +55,7 @@ fn bench(c: &mut Criterion) {
     let mut grp = c.benchmark_group("guidance");
     grp.sample_size(30)
         .measurement_time(Duration::from_secs(10));
-    grp.bench_function("cycle_m100", |b| {
+    let cycle = |b: &mut criterion::Bencher<'_>| {
         b.iter_batched_ref(
             fresh,
             |g| {
@@ -65,21 +65,12 @@ fn bench(c: &mut Criterion) {
             },
             BatchSize::PerIteration,
         )
-    });
+    };
+    grp.bench_function("cycle_m100", cycle);
     // The same cycle on the baseline (SSE2) copies of the hot loops (`ghv_core::cpu`): the
     // AVX2 copies' gain in one run; the numbers are the same.
     ghv_core::cpu::set_baseline_only(true);
-    grp.bench_function("cycle_m100_baseline_simd", |b| {
-        b.iter_batched_ref(
-            fresh,
-            |g| {
-                let info = g.replan(&nav);
-                assert!(info.outcome.converged(), "{info:?}");
-                black_box(g.plan().final_mass)
-            },
-            BatchSize::PerIteration,
-        )
-    });
+    grp.bench_function("cycle_m100_baseline_simd", cycle);
     ghv_core::cpu::set_baseline_only(false);
     let mut g = fresh();
     let info = g.replan(&nav);
