@@ -344,6 +344,10 @@ fn scenario_help(simulate: bool) -> String {
                     g.real_time_iterations
                 ),
                 format!(
+                    "reuse_factorization ({}: the real-time step first on the last cycle's factorization)",
+                    g.reuse_factorization
+                ),
+                format!(
                     "tail ({}: see --tail)",
                     format!("{:?}", g.tail).to_lowercase()
                 ),

@@ -294,6 +294,48 @@ fn cycle_budget_hit_on_purpose() {
     }
 }
 
+/// The real-time step on the last cycle's factorization (`reuse_factorization`, the default)
+/// flies as the fresh-Jacobian step does: under the nominal truth, density x0.9 and thrust
+/// x1.2 (shipped winds) both meet the targets without a failed cycle and end within 2 lb of
+/// each other, the stale step flown in most cycles (and never without the setting).
+#[test]
+#[ignore = "cold plan + six simulations (~15 s in release)"]
+fn stale_factorization_steps_fly_as_fresh_ones() {
+    let base = windy("reuse factorization");
+    let nominal = Nominal::plan(&base).expect("nominal plan");
+    type Edit = fn(&mut Scenario);
+    let cases: [(&str, Edit); 3] = [
+        ("nominal", |_| {}),
+        ("density x0.90", |s| s.truth.density_factor = 0.9),
+        ("thrust x1.20", |s| s.truth.thrust_factor = 1.2),
+    ];
+    for (label, edit) in cases {
+        let mut sc = base.clone();
+        edit(&mut sc);
+        let mut runs = Vec::new();
+        for reuse in [true, false] {
+            sc.guidance.reuse_factorization = reuse;
+            let r = simulate_with(&sc, &nominal, &closed()).expect("closed loop");
+            eprintln!("{}", line(&format!("{label} reuse {reuse}"), &r));
+            assert!(r.targets_met, "{label} reuse {reuse}: targets missed");
+            assert_eq!(r.replan_failures, 0, "{label} reuse {reuse}");
+            let stale = r.cycles.iter().filter(|c| c.stale_step).count();
+            eprintln!(
+                "  stale steps flown in {stale} of {} cycles",
+                r.cycles.len()
+            );
+            if reuse {
+                assert!(2 * stale > r.cycles.len(), "{label}: {stale} stale steps");
+            } else {
+                assert_eq!(stale, 0, "{label}");
+            }
+            runs.push(r);
+        }
+        let dw = runs[0].final_weight_lb - runs[1].final_weight_lb;
+        assert!(dw.abs() < 2.0, "{label}: stale - fresh = {dw:+.2} lb");
+    }
+}
+
 /// (c) Table 7.7 on the 16,000 ft/s case: alpha <= 8.25 and 8.75 deg, q-bar <= 1000 psf, and
 /// both: honoured throughout (q-bar by the first-order throttle law: the largest overshoot is
 /// printed and held under 1 %), targets met.

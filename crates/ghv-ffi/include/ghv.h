@@ -146,6 +146,10 @@ typedef struct ghv_config {
   // Bank limit |bank| <= value about the air-relative velocity (deg; 180, the default: none;
   // 90: upright), `[constraints] max_bank_deg`.
   double max_bank_deg;
+  // 1 (default): the real-time step first reuses the last cycle's factorization (a stale
+  // Jacobian), the fresh-Jacobian step following when the monitor refuses it; 0: a fresh
+  // Jacobian every step.
+  int32_t reuse_factorization;
 } ghv_config;
 
 // The truth models of `ghv_sim` (the dispersions of `ghv simulate`'s `[truth]`), no wind.
@@ -194,6 +198,9 @@ typedef struct ghv_cycle_info {
   double residual;
   // 1 when the re-plan had a free final time, 0 when it held it.
   int32_t free_final_time;
+  // 1 when the flown plan is the real-time step on the last cycle's factorization (no
+  // Jacobian evaluated or factored in this call).
+  int32_t stale_step;
 } ghv_cycle_info;
 
 // A guidance command.

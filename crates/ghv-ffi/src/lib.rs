@@ -152,6 +152,10 @@ pub struct ghv_config {
     /// Bank limit |bank| <= value about the air-relative velocity (deg; 180, the default: none;
     /// 90: upright), `[constraints] max_bank_deg`.
     pub max_bank_deg: f64,
+    /// 1 (default): the real-time step first reuses the last cycle's factorization (a stale
+    /// Jacobian), the fresh-Jacobian step following when the monitor refuses it; 0: a fresh
+    /// Jacobian every step.
+    pub reuse_factorization: i32,
 }
 
 /// The truth models of `ghv_sim` (the dispersions of `ghv simulate`'s `[truth]`), no wind.
@@ -220,6 +224,9 @@ pub struct ghv_cycle_info {
     pub residual: f64,
     /// 1 when the re-plan had a free final time, 0 when it held it.
     pub free_final_time: i32,
+    /// 1 when the flown plan is the real-time step on the last cycle's factorization (no
+    /// Jacobian evaluated or factored in this call).
+    pub stale_step: i32,
 }
 
 /// Marks an initialized object (the C side owns the memory; a stale or foreign buffer is
@@ -303,6 +310,7 @@ impl From<&GuidanceConfig> for ghv_config {
             },
             real_time_iterations: c.real_time_iterations as i32,
             max_bank_deg: c.max_bank_deg,
+            reuse_factorization: c.reuse_factorization as i32,
         }
     }
 }
@@ -351,6 +359,7 @@ impl ghv_config {
             throttle_min: self.throttle_min,
             max_cycle_iterations: self.max_cycle_iterations as usize,
             real_time_iterations: flag(self.real_time_iterations)?,
+            reuse_factorization: flag(self.reuse_factorization)?,
             tail,
         };
         c.validate().map_err(|_| GHV_ERR_CONFIG)?;
@@ -554,6 +563,7 @@ pub unsafe extern "C" fn ghv_guidance_replan(
                 plan_final_weight_lb: c.plan_final_weight_lb,
                 residual: c.residual,
                 free_final_time: c.free_final_time as i32,
+                stale_step: c.stale_step as i32,
             };
             // SAFETY: checked.
             unsafe { info.write(i) };

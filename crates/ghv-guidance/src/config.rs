@@ -25,6 +25,11 @@ pub const DEFAULT_INTERVALS: usize = 100;
 /// Newton iterations per flight, the same final weights within 2 lb (README "Real-time cycle").
 pub const REAL_TIME_ITERATIONS: bool = true;
 
+/// Default of [`GuidanceConfig::reuse_factorization`]: on. The stale step costs two residual
+/// sweeps and a back-substitution instead of two sweeps, the Jacobian sweep and the block
+/// factorization; the closed loops fly the same within about 1 lb (README "Real-time cycle").
+pub const REUSE_FACTORIZATION: bool = true;
+
 /// Default of [`GuidanceConfig::freeze_tf_s`]: 0, the final time stays free until the
 /// open-loop tail. Sec. 7.2 holds it in the last 50 s; for this vehicle (throttle not a control)
 /// the held-time problem is ill-conditioned, its Newton steps stall (14-17 iterations a cycle
@@ -141,6 +146,10 @@ pub struct GuidanceConfig {
     /// Real-time iterations: one Newton step per cycle on the moved plan, flown when the
     /// convergence monitor accepts it, else the full warm re-solve (see `Guidance::replan`).
     pub real_time_iterations: bool,
+    /// The real-time step first reuses the last cycle's factorization (a stale Jacobian: a
+    /// residual sweep and a back-substitution instead of the Jacobian sweep and the block
+    /// factorization), the fresh-Jacobian step following when the monitor refuses it.
+    pub reuse_factorization: bool,
     /// How the last plan is flown when no re-plan runs.
     pub tail: TailMode,
 }
@@ -176,6 +185,7 @@ impl Default for GuidanceConfig {
             throttle_min: 0.1,
             max_cycle_iterations: CYCLE_ITERATIONS,
             real_time_iterations: REAL_TIME_ITERATIONS,
+            reuse_factorization: REUSE_FACTORIZATION,
             tail: TailMode::Track,
         }
     }

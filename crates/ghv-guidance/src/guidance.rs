@@ -86,6 +86,16 @@ pub const RTI_ACCEPT_RESIDUAL: f64 = 1e-3;
 /// ...and at most this fraction of the moved plan's `max |E|` (the step contracts).
 pub const RTI_CONTRACTION: f64 = 0.5;
 
+/// Step halvings of the real-time step on the last cycle's factorization: a stale step that
+/// does not contract at once is refused by the monitor anyway, so the fresh step follows soon.
+pub const RTI_STALE_HALVINGS: usize = 0;
+
+/// The kept factorization is refreshed (the cycle's step takes a fresh Jacobian at once) when
+/// the last flown step contracted `max |E|` by less than this: a stale Jacobian's contraction
+/// degrades by a few hundredths a cycle, so the refresh comes before the monitor would refuse
+/// a stale step (a refused step costs the cycle both steps).
+pub const RTI_REFRESH_CONTRACTION: f64 = 0.25;
+
 /// Natural frequency of the tail tracker (rad/s).
 pub const TRACK_OMEGA_RAD_S: f64 = 0.4;
 /// Damping ratio of the tail tracker.
@@ -330,6 +340,9 @@ pub struct CycleInfo {
     pub residual: f64,
     /// The re-plan had a free final time (true) or held it (false).
     pub free_final_time: bool,
+    /// The flown plan is the real-time step on the last cycle's factorization (no Jacobian was
+    /// evaluated or factored this cycle).
+    pub stale_step: bool,
     /// Absolute final time of the plan flown after the call (s).
     pub plan_end_s: f64,
     /// Final weight that plan predicts (lb).
@@ -574,10 +587,17 @@ pub struct Guidance {
     rate_ratio: f64,
     /// Newton budget of a cycle: `cfg.max_cycle_iterations` unless cut ([`Guidance::set_cycle_budget`]).
     cycle_budget: usize,
+    /// The workspace holds the factorization of a main attempt's Jacobian (free final time or
+    /// not) from the last cycle: what the next real-time step may reuse. `None`: none usable.
+    factored: Option<bool>,
+    /// `max |E|` after over before the last flown real-time step: how well the kept
+    /// factorization still contracts ([`RTI_REFRESH_CONTRACTION`]).
+    last_contraction: f64,
 }
 
-/// A re-plan: (iterations, attempt, residual) or (failure, iterations, residual).
-type ReplanResult = Result<(usize, Attempt, f64), (CycleOutcome, usize, f64)>;
+/// A re-plan: (iterations, attempt, residual, stale step) or (failure, iterations, residual).
+/// A re-plan that flies the step on the last cycle's factorization says so in the flag.
+type ReplanResult = Result<(usize, Attempt, f64, bool), (CycleOutcome, usize, f64)>;
 
 impl Guidance {
     /// Size of the guidance state (bytes): the memory [`Guidance::init_in`] needs.
@@ -648,6 +668,8 @@ impl Guidance {
             addr_of_mut!((*p).measured_rate).write((f64::NAN, 0.0));
             addr_of_mut!((*p).rate_ratio).write(1.0);
             addr_of_mut!((*p).cycle_budget).write(cfg.max_cycle_iterations);
+            addr_of_mut!((*p).factored).write(None);
+            addr_of_mut!((*p).last_contraction).write(0.0);
             &mut *p
         };
         g.plan_nominal(&params, x0, nominal)?;
@@ -891,6 +913,7 @@ impl Guidance {
             iterations: 0,
             residual: f64::INFINITY,
             free_final_time: false,
+            stale_step: false,
             plan_end_s: self.plan_end_s(),
             plan_final_weight_lb: self.plan_final_weight_lb(),
         }
@@ -912,12 +935,15 @@ impl Guidance {
     /// [`RETRY_NEWTON_ITERATIONS`] iterations). All attempts together spend at most
     /// `max_cycle_iterations` Newton iterations: the cycle's budget, and the worst case.
     ///
-    /// With `real_time_iterations` (the default) a cycle first takes one Newton step (fresh
-    /// Jacobian) of the main attempt on the moved plan and flies it when the convergence monitor
-    /// accepts it: `max |E|` after the step at most [`RTI_ACCEPT_RESIDUAL`] and at most
-    /// [`RTI_CONTRACTION`] times the moved plan's. Otherwise the main attempt goes on from the
-    /// step's iterate (the step's iteration counts against the budget) and the retry starts
-    /// from the moved plan again (README, closed-loop table).
+    /// With `real_time_iterations` (the default) a cycle first takes one Newton step of the main
+    /// attempt on the moved plan and flies it when the convergence monitor accepts it: `max |E|`
+    /// after the step at most [`RTI_ACCEPT_RESIDUAL`] and at most [`RTI_CONTRACTION`] times
+    /// before. With `reuse_factorization` (the default) that step runs on the factorization the
+    /// last cycle left (no Jacobian sweep, no factorization) while the last flown step
+    /// contracted by [`RTI_REFRESH_CONTRACTION`] or better; a refused stale step is followed
+    /// by one with a fresh Jacobian. Otherwise the main attempt goes on from the last step's
+    /// iterate (each step counts against the budget) and the retry starts from the moved plan
+    /// again (README, closed-loop table).
     pub fn replan(&mut self, nav: &NavState) -> CycleInfo {
         let t = nav.t_s;
         let x = match self.accept(nav) {
@@ -947,20 +973,26 @@ impl Guidance {
             return self.info(t, CycleOutcome::OpenLoopTail);
         }
         let free = to_go > self.cfg.freeze_tf_s;
-        let (outcome, iterations, residual) = match self.attempts(t, &x, free, to_go) {
-            Ok((iterations, attempt, residual)) => {
+        let (outcome, iterations, residual, stale_step) = match self.attempts(t, &x, free, to_go) {
+            Ok((iterations, attempt, residual, stale)) => {
                 self.active = 1 - self.active;
                 self.mode = Mode::Hold(self.plan().first);
-                (CycleOutcome::Converged(attempt), iterations, residual)
+                (
+                    CycleOutcome::Converged(attempt),
+                    iterations,
+                    residual,
+                    stale,
+                )
             }
             Err((failure, iterations, residual)) => {
                 self.mode = Mode::Tail;
-                (failure, iterations, residual)
+                (failure, iterations, residual, false)
             }
         };
         CycleInfo {
             iterations,
             residual,
+            stale_step,
             free_final_time: free,
             ..self.info(t, outcome)
         }
@@ -996,18 +1028,16 @@ impl Guidance {
         settings
     }
 
-    /// The real-time iteration: the warm start and one solve with `newton` (one iteration);
-    /// `None` when the warm start or the solve could not run.
+    /// The real-time iteration: one solve with `newton` (one iteration) from the nodes as they
+    /// are; `None` when the solve could not run.
     fn one_step(
         &mut self,
-        t_s: f64,
         x: &[f64; 7],
         free: bool,
         search: ControlSearch,
         to_go_s: f64,
         newton: &BvpSettings<NY>,
     ) -> Option<ghv_core::bvp::BvpReport> {
-        self.warm_start(t_s, free, to_go_s).ok()?;
         let a = Ascent {
             models: self.models.models(),
             env: self.env,
@@ -1063,17 +1093,42 @@ impl Guidance {
         // The refused step's iterate is where the main attempt goes on (the same problem, one
         // Newton iteration further than the moved plan: repeating that iteration is waste).
         let mut stepped = false;
+        // What the workspace's factorization is of: set again below when this cycle's main
+        // attempt converges (every solve here refactors or keeps the one it reused).
+        let stale = self.cfg.reuse_factorization
+            && self.factored == Some(attempts[0].1)
+            && self.last_contraction <= RTI_REFRESH_CONTRACTION;
+        self.factored = None;
         if self.cfg.real_time_iterations && budget > 0 {
-            // One Newton step (fresh Jacobian, one of the cycle budget's iterations) of the main
-            // attempt on the moved plan; the convergence monitor flies it only when it contracts
-            // to RTI_ACCEPT_RESIDUAL, else the full warm re-solve below runs from the moved plan.
+            // The real-time iteration: one Newton step of the main attempt on the moved plan,
+            // first with the last cycle's factorization (a stale Jacobian: no Jacobian sweep, no
+            // factorization) when that cycle factored the same problem, then, if the
+            // convergence monitor refuses it, with a fresh Jacobian from where it ended. Each
+            // step is one of the cycle budget's iterations; the monitor flies a step only when
+            // it contracts to RTI_ACCEPT_RESIDUAL, else the full warm re-solve below goes on
+            // from the last step's iterate.
             let (search, free_i, _, _) = attempts[0];
-            let one = BvpSettings {
-                max_iterations: 1,
-                chord_iterations: 0,
-                ..warm_bvp_settings()
-            };
-            if let Some(r) = self.one_step(t_s, x, free_i, search, to_go_s, &one) {
+            let steps: [(bool, usize); 2] = [
+                (true, RTI_STALE_HALVINGS),
+                (false, warm_bvp_settings().max_halvings),
+            ];
+            for &(reuse, halvings) in steps.iter().filter(|s| stale || !s.0) {
+                if total >= budget {
+                    break;
+                }
+                let one = BvpSettings {
+                    max_iterations: 1,
+                    chord_iterations: 0,
+                    max_halvings: halvings,
+                    reuse_factorization: reuse,
+                    ..warm_bvp_settings()
+                };
+                if !stepped && self.warm_start(t_s, free_i, to_go_s).is_err() {
+                    break;
+                }
+                let Some(r) = self.one_step(x, free_i, search, to_go_s, &one) else {
+                    break;
+                };
                 total += r.iterations;
                 stepped = true;
                 let r0 = r.history().first().copied().unwrap_or(f64::INFINITY);
@@ -1088,8 +1143,11 @@ impl Guidance {
                         .fill(&models, &self.env, &settings, &self.ws, t_s)
                         .is_ok()
                     {
-                        return Ok((total, Attempt::Main, r.residual));
+                        self.factored = Some(free_i);
+                        self.last_contraction = r.residual / r0;
+                        return Ok((total, Attempt::Main, r.residual, reuse));
                     }
+                    break;
                 }
             }
         }
@@ -1133,7 +1191,13 @@ impl Guidance {
             }
             let models = self.models.models();
             match self.plans[idle].fill(&models, &self.env, &settings, &self.ws, t_s) {
-                Ok(()) => return Ok((total, attempt, r.residual)),
+                Ok(()) => {
+                    if attempt == Attempt::Main {
+                        self.factored = Some(free_i);
+                        self.last_contraction = 0.0;
+                    }
+                    return Ok((total, attempt, r.residual, false));
+                }
                 Err(e) => last = (CycleOutcome::InvalidPlan(e), r.residual),
             }
         }
@@ -1183,7 +1247,7 @@ impl Guidance {
                 total += c.newton_iterations;
                 let models = self.models.models();
                 match self.plans[idle].fill(&models, &self.env, &settings, &self.ws, t_s) {
-                    Ok(()) => Ok((total, Attempt::Continuation, c.last.residual)),
+                    Ok(()) => Ok((total, Attempt::Continuation, c.last.residual, false)),
                     Err(e) => Err((CycleOutcome::InvalidPlan(e), total, c.last.residual)),
                 }
             }

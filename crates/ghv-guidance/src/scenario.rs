@@ -292,6 +292,9 @@ pub struct GuidanceSpec {
     /// Real-time iterations: one Newton step per cycle, the full re-solve when the convergence
     /// monitor refuses it.
     pub real_time_iterations: bool,
+    /// The real-time step first reuses the last cycle's factorization (a stale Jacobian), the
+    /// fresh-Jacobian step following when the monitor refuses it.
+    pub reuse_factorization: bool,
     /// How the last plan is flown when no re-plan runs: "track" (default), "speed" or "time"
     /// (the literal Sec. 7.2 rule; see `config::TailMode`).
     pub tail: crate::config::TailMode,
@@ -310,6 +313,7 @@ impl Default for GuidanceSpec {
             throttle_min: 0.1,
             max_cycle_iterations: crate::config::CYCLE_ITERATIONS,
             real_time_iterations: crate::config::REAL_TIME_ITERATIONS,
+            reuse_factorization: crate::config::REUSE_FACTORIZATION,
             tail: crate::config::TailMode::Track,
         }
     }
@@ -539,6 +543,7 @@ impl Scenario {
             throttle_min: g.throttle_min,
             max_cycle_iterations: g.max_cycle_iterations,
             real_time_iterations: g.real_time_iterations,
+            reuse_factorization: g.reuse_factorization,
             tail: g.tail,
         };
         cfg.validate()?;

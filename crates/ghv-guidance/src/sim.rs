@@ -225,6 +225,9 @@ pub struct CycleRecord {
     pub wall_ms: f64,
     /// Free final time (true) or held (false).
     pub free_final_time: bool,
+    /// The flown plan is the real-time step on the last cycle's factorization (no Jacobian this
+    /// cycle).
+    pub stale_step: bool,
     /// Time to go of the plan flown after the cycle (s).
     pub time_to_go_s: f64,
     /// Final weight that plan predicts (lb).
@@ -428,6 +431,7 @@ pub fn simulate_with(
                     residual: info.residual,
                     wall_ms,
                     free_final_time: info.free_final_time,
+                    stale_step: info.stale_step,
                     time_to_go_s: info.plan_end_s - t,
                     predicted_weight_lb: info.plan_final_weight_lb,
                 });

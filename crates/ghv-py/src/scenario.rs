@@ -22,7 +22,7 @@ use toml::{Table, Value};
 /// alpha_max_deg, max_bank_deg), `model` (density_factor, thrust_factor, cl0_factor: the planning
 /// models), `solver` (nodes, max_nodes); read by `ghv.simulate` only: `guidance`
 /// (rate_hz, freeze_tf_s, open_loop_last_s, wind, smooth_models, qbar_max_psf, qbar_lookahead_s, throttle_min,
-/// max_cycle_iterations, real_time_iterations), `truth` (density_factor, density_sinusoid, thrust_factor, cl0_factor,
+/// max_cycle_iterations, real_time_iterations, reuse_factorization), `truth` (density_factor, density_sinusoid, thrust_factor, cl0_factor,
 /// wind, step_s, attitude_lag_s) and `tolerance` (altitude_ft, speed_ft_s, flight_path_deg,
 /// inclination_deg). A wind is "none" (the default), "default" (the profile shipped for guidance
 /// or for truth) or a CSV file path. So `truth_density_factor=0.9` and

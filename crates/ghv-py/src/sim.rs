@@ -213,7 +213,8 @@ impl SimResult {
     }
 
     /// Per-cycle re-plan records, a list of dicts (`time_s`, `status`, `iterations`, `attempt`,
-    /// `residual`, `wall_ms`, `free_final_time`, `time_to_go_s`, `predicted_weight_lb`); empty
+    /// `residual`, `wall_ms`, `free_final_time`, `stale_step`, `time_to_go_s`,
+    /// `predicted_weight_lb`); empty
     /// open loop.
     #[getter]
     fn cycles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -79,6 +79,7 @@ def test_simulation_tables():
             "qbar_lookahead_s": 5.0,
             "throttle_min": 0.1,
             "real_time_iterations": True,
+            "reuse_factorization": True,
             "smooth_models": True,
         },
         "truth": {

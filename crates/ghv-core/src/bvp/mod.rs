@@ -236,6 +236,11 @@ pub struct BvpSettings<const N: usize> {
     /// (0: full Newton). A reused step that does not decrease `||E||^2` is retried with a fresh
     /// Jacobian. Cheap near a solution, e.g. for warm re-solves.
     pub chord_iterations: usize,
+    /// The first iteration reuses the factorization kept from the last solve on the same grid
+    /// (when there is one) instead of a fresh Jacobian: a step with a stale Jacobian, for a
+    /// problem near the one factored (a re-plan from the last cycle's). A step that does not
+    /// decrease `||E||^2` is retried with a fresh Jacobian, as for chord iterations.
+    pub reuse_factorization: bool,
 }
 
 impl<const N: usize> Default for BvpSettings<N> {
@@ -248,6 +253,7 @@ impl<const N: usize> Default for BvpSettings<N> {
             scale: SVector::repeat(1.0),
             max_step: SVector::repeat(f64::INFINITY),
             chord_iterations: 0,
+            reuse_factorization: false,
         }
     }
 }

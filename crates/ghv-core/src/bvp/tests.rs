@@ -914,3 +914,69 @@ fn chord_iterations_reach_the_same_solution_with_fewer_jacobians() {
         "chord Bratu y'(0)"
     );
 }
+
+#[test]
+fn reused_factorization_steps_a_nearby_problem() {
+    // Bratu lambda = 1 solved, then lambda = 1.05 from that solution: the first iteration on
+    // the kept factorization (no Jacobian sweep) contracts the residual, and the solve ends on
+    // the fresh-Jacobian solution; on another grid the kept factorization is not used.
+    let m = 200;
+    let mut ws = BvpWorkspace::<2, 400>::new_boxed();
+    let start = |t: f64| V::<2>::new(0.1 * (core::f64::consts::PI * t).sin(), 0.0);
+    let mut y = guess(m, 0.0, 1.0, start);
+    let base = ws
+        .solve(
+            &mut Bratu { lambda: 1.0 },
+            0.0,
+            1.0,
+            &mut y,
+            &BvpSettings::default(),
+        )
+        .unwrap();
+    assert!(base.converged(), "{base:?}");
+    let y_base = y.clone();
+    let stale = BvpSettings {
+        reuse_factorization: true,
+        max_iterations: 1,
+        ..BvpSettings::default()
+    };
+    let one = ws
+        .solve(&mut Bratu { lambda: 1.05 }, 0.0, 1.0, &mut y, &stale)
+        .unwrap();
+    assert_eq!(one.jacobian_calls, 0, "{one:?}");
+    let h = one.history();
+    assert!(h[1] < 0.2 * h[0], "stale step contracts: {h:?}");
+    let rest = ws
+        .solve(
+            &mut Bratu { lambda: 1.05 },
+            0.0,
+            1.0,
+            &mut y,
+            &BvpSettings {
+                reuse_factorization: true,
+                ..BvpSettings::default()
+            },
+        )
+        .unwrap();
+    assert!(rest.converged(), "{rest:?}");
+    let mut y_fresh = y_base.clone();
+    let fresh = ws
+        .solve(
+            &mut Bratu { lambda: 1.05 },
+            0.0,
+            1.0,
+            &mut y_fresh,
+            &BvpSettings::default(),
+        )
+        .unwrap();
+    assert!(fresh.converged() && fresh.jacobian_calls > 0, "{fresh:?}");
+    for k in 0..=m {
+        assert!((y[k][0] - y_fresh[k][0]).abs() < 1e-9, "node {k}");
+    }
+    // Another grid: the factorization of M = 200 cannot serve M = 100.
+    let mut y_coarse: Vec<V<2>> = (0..=100).map(|k| y_base[2 * k]).collect();
+    let other = ws
+        .solve(&mut Bratu { lambda: 1.05 }, 0.0, 1.0, &mut y_coarse, &stale)
+        .unwrap();
+    assert_eq!(other.jacobian_calls, 100, "{other:?}");
+}

@@ -33,6 +33,10 @@ pub struct BvpWorkspace<const N: usize, const MAX_M: usize> {
     t0: f64,
     h: f64,
     phase: u8,
+    /// The blocks hold a factorization of a Jacobian on this grid (`m`, `nl`, `t0`, `h`): what
+    /// [`BvpSettings::reuse_factorization`] reuses. Cleared when a Jacobian sweep starts
+    /// overwriting the blocks or the grid changes.
+    factored: bool,
 }
 
 impl<const N: usize, const MAX_M: usize> Default for BvpWorkspace<N, MAX_M> {
@@ -61,6 +65,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
             t0: 0.0,
             h: 0.0,
             phase: PHASE_EMPTY,
+            factored: false,
         }
     }
 
@@ -94,6 +99,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         self.t0 = other.t0;
         self.h = other.h;
         self.phase = other.phase;
+        self.factored = other.factored;
     }
 
     /// Number of intervals `M` of the last call (0 before any).
@@ -156,10 +162,14 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                 what: "BVP node values",
             });
         }
+        let h = (t1 - t0) / m as f64;
+        if m != self.m || nl != self.nl || t0 != self.t0 || h != self.h {
+            self.factored = false;
+        }
         self.m = m;
         self.nl = nl;
         self.t0 = t0;
-        self.h = (t1 - t0) / m as f64;
+        self.h = h;
         Error::finite("BVP step h", self.h)?;
         Ok(())
     }
@@ -199,6 +209,8 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
             sum += r[i] * r[i];
         }
         if jac {
+            // The blocks are overwritten from here on.
+            self.factored = false;
             let tl = &mut self.stages[0].tl;
             tl.fill(0.0);
             for i in 0..nl {
@@ -460,6 +472,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         let (m, nl) = (self.m, self.nl);
         // The linear system of Eq. (6.19), Eq. (6.21) and Eq. (6.23) for the Newton step.
         block::factor(&mut self.stages[..m], &mut self.last, nl)?;
+        self.factored = true;
         if block::solve(&mut self.stages[..m], &mut self.last, nl) {
             Ok(())
         } else {
@@ -581,12 +594,15 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         rep.record(rmax);
         self.backup(y);
         let mut since_fresh = usize::MAX; // iterations since the last fresh Jacobian
+                                          // A factorization kept from an earlier solve on this grid (a stale Jacobian) serves
+                                          // the first iteration when asked for: the real-time iteration's chord step.
+        let stale_first = settings.reuse_factorization && self.factored;
         for it in 0..settings.max_iterations {
             rep.iterations = it + 1;
-            let reuse = since_fresh < settings.chord_iterations;
+            let reuse = (it == 0 && stale_first) || since_fresh < settings.chord_iterations;
             if reuse {
                 // Chord step: the stored factorization with the residual of the accepted iterate.
-                since_fresh += 1;
+                since_fresh = since_fresh.saturating_add(1);
                 if !block::solve(&mut self.stages[..self.m], &mut self.last, self.nl) {
                     return Ok(self.restore_and_finish(problem, y, &mut rep, BvpStatus::NonFinite));
                 }
