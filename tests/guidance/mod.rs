@@ -226,8 +226,9 @@ fn b_dispersions_closed_loop_meets_open_loop_misses() {
 /// smooth_models`, the default: the winds' spline, US76 corners rounded) do not. With the
 /// shipped winds, density x0.9 (its re-plans cross wind knots at 125,000-127,500 ft) and thrust
 /// x1.2 (a pull-up across the 32 km layer boundary): every cycle converges within 8 Newton
-/// iterations. On the truth's own (kinked) models the same runs stall: failed cycles at the
-/// knots or the layer boundary's re-plans falling back to the continuation (20+ iterations).
+/// iterations. On the truth's own (kinked) models the same runs stall: the knots' or the layer
+/// boundary's re-plans fall back to the continuation (20+ iterations; before the real-time
+/// step on the last cycle's factorization some of them also failed, now none does).
 #[test]
 #[ignore = "four cold plans + simulations (~40 s in release)"]
 fn smoothed_planning_models_do_not_stall() {
@@ -259,7 +260,7 @@ fn smoothed_planning_models_do_not_stall() {
         );
     }
     assert!(
-        kinked_worst.0 >= 1 && kinked_worst.1 >= 20,
+        kinked_worst.1 >= 20,
         "on the kinked models: {} failed cycles, worst {} iterations",
         kinked_worst.0,
         kinked_worst.1

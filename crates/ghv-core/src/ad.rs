@@ -70,7 +70,7 @@ impl<const N: usize> Jet<N> {
 
     /// Applies a scalar function with value `f0`, first derivative `f1` and second derivative
     /// `f2` at `self.v` (second-order chain rule).
-    #[inline]
+    #[inline(always)]
     pub fn map(&self, f0: f64, f1: f64, f2: f64) -> Self {
         let mut out = Self::constant(f0);
         for i in 0..N {
@@ -171,7 +171,7 @@ impl<const N: usize> Jet<N> {
 
 impl<const N: usize> Add for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(mut self, o: Self) -> Self {
         self += o;
         self
@@ -179,7 +179,7 @@ impl<const N: usize> Add for Jet<N> {
 }
 
 impl<const N: usize> AddAssign for Jet<N> {
-    #[inline]
+    #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         self.v += o.v;
         for i in 0..N {
@@ -193,7 +193,7 @@ impl<const N: usize> AddAssign for Jet<N> {
 
 impl<const N: usize> Sub for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(mut self, o: Self) -> Self {
         self -= o;
         self
@@ -201,7 +201,7 @@ impl<const N: usize> Sub for Jet<N> {
 }
 
 impl<const N: usize> SubAssign for Jet<N> {
-    #[inline]
+    #[inline(always)]
     fn sub_assign(&mut self, o: Self) {
         self.v -= o.v;
         for i in 0..N {
@@ -215,7 +215,7 @@ impl<const N: usize> SubAssign for Jet<N> {
 
 impl<const N: usize> Neg for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Self {
         self * -1.0
     }
@@ -247,13 +247,17 @@ impl<const N: usize> Div for Jet<N> {
     #[inline(always)]
     #[allow(clippy::suspicious_arithmetic_impl)] // a / b = a * (1/b), with the jet of 1/b
     fn div(self, o: Self) -> Self {
-        self * o.recip()
+        // The value is the rounded quotient, as plain f64 division gives it (so a constant
+        // jet's value is the plain number's, bit for bit); the partials are a * (1/b)'s.
+        let mut q = self * o.recip();
+        q.v = self.v / o.v;
+        q
     }
 }
 
 impl<const N: usize> Add<f64> for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(mut self, c: f64) -> Self {
         self.v += c;
         self
@@ -262,7 +266,7 @@ impl<const N: usize> Add<f64> for Jet<N> {
 
 impl<const N: usize> Sub<f64> for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(mut self, c: f64) -> Self {
         self.v -= c;
         self
@@ -271,7 +275,7 @@ impl<const N: usize> Sub<f64> for Jet<N> {
 
 impl<const N: usize> Mul<f64> for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(mut self, c: f64) -> Self {
         self *= c;
         self
@@ -279,7 +283,7 @@ impl<const N: usize> Mul<f64> for Jet<N> {
 }
 
 impl<const N: usize> MulAssign<f64> for Jet<N> {
-    #[inline]
+    #[inline(always)]
     fn mul_assign(&mut self, c: f64) {
         self.v *= c;
         for i in 0..N {
@@ -293,7 +297,7 @@ impl<const N: usize> MulAssign<f64> for Jet<N> {
 
 impl<const N: usize> Div<f64> for Jet<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn div(self, c: f64) -> Self {
         self * (1.0 / c)
     }
@@ -339,70 +343,70 @@ pub trait Scalar:
 impl Scalar for f64 {
     const HAS_DERIVATIVES: bool = false;
     const SECOND_ORDER: bool = false;
-    #[inline]
+    #[inline(always)]
     fn cst(v: f64) -> Self {
         v
     }
-    #[inline]
+    #[inline(always)]
     fn value(&self) -> f64 {
         *self
     }
-    #[inline]
+    #[inline(always)]
     fn recip(self) -> Self {
         1.0 / self
     }
-    #[inline]
+    #[inline(always)]
     fn ln(self) -> Self {
         libm::log(self)
     }
-    #[inline]
+    #[inline(always)]
     fn sqrt(self) -> Self {
         libm::sqrt(self)
     }
-    #[inline]
+    #[inline(always)]
     fn sin(self) -> Self {
         libm::sin(self)
     }
-    #[inline]
+    #[inline(always)]
     fn cos(self) -> Self {
         libm::cos(self)
     }
-    #[inline]
+    #[inline(always)]
     fn lift<const K: usize>(outer: &Jet<K>, _inner: &[Self; K]) -> Self {
         outer.v
     }
 }
 
 impl<const N: usize> Scalar for Jet<N> {
-    #[inline]
+    #[inline(always)]
     fn cst(v: f64) -> Self {
         Jet::constant(v)
     }
-    #[inline]
+    #[inline(always)]
     fn value(&self) -> f64 {
         self.v
     }
-    #[inline]
+    #[inline(always)]
     fn recip(self) -> Self {
         Jet::recip(&self)
     }
-    #[inline]
+    #[inline(always)]
     fn ln(self) -> Self {
         Jet::ln(&self)
     }
-    #[inline]
+    #[inline(always)]
     fn sqrt(self) -> Self {
         Jet::sqrt(&self)
     }
-    #[inline]
+    #[inline(always)]
     fn sin(self) -> Self {
         Jet::sin(&self)
     }
-    #[inline]
+    #[inline(always)]
     fn cos(self) -> Self {
         Jet::cos(&self)
     }
-    #[inline]
+    #[inline(always)]
     fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self {
         Jet::chain(outer, inner)
     }
@@ -499,7 +503,7 @@ impl<const N: usize> Dual<N> {
         }
         d
     }
-    #[inline]
+    #[inline(always)]
     fn map(&self, f0: f64, f1: f64) -> Self {
         let mut o = Self::constant(f0);
         for i in 0..N {
@@ -511,7 +515,7 @@ impl<const N: usize> Dual<N> {
 
 impl<const N: usize> Add for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(mut self, o: Self) -> Self {
         self.v += o.v;
         for i in 0..N {
@@ -523,7 +527,7 @@ impl<const N: usize> Add for Dual<N> {
 
 impl<const N: usize> Sub for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(mut self, o: Self) -> Self {
         self.v -= o.v;
         for i in 0..N {
@@ -535,7 +539,7 @@ impl<const N: usize> Sub for Dual<N> {
 
 impl<const N: usize> Mul for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: Self) -> Self {
         let mut r = Self::constant(self.v * o.v);
         for i in 0..N {
@@ -547,7 +551,7 @@ impl<const N: usize> Mul for Dual<N> {
 
 impl<const N: usize> Div for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn div(self, o: Self) -> Self {
         let inv = 1.0 / o.v;
         let v = self.v * inv;
@@ -561,7 +565,7 @@ impl<const N: usize> Div for Dual<N> {
 
 impl<const N: usize> Neg for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Self {
         self * -1.0
     }
@@ -569,7 +573,7 @@ impl<const N: usize> Neg for Dual<N> {
 
 impl<const N: usize> Add<f64> for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(mut self, c: f64) -> Self {
         self.v += c;
         self
@@ -578,7 +582,7 @@ impl<const N: usize> Add<f64> for Dual<N> {
 
 impl<const N: usize> Sub<f64> for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(mut self, c: f64) -> Self {
         self.v -= c;
         self
@@ -587,7 +591,7 @@ impl<const N: usize> Sub<f64> for Dual<N> {
 
 impl<const N: usize> Mul<f64> for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(mut self, c: f64) -> Self {
         self.v *= c;
         for i in 0..N {
@@ -599,7 +603,7 @@ impl<const N: usize> Mul<f64> for Dual<N> {
 
 impl<const N: usize> Div<f64> for Dual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn div(self, c: f64) -> Self {
         self * (1.0 / c)
     }
@@ -607,37 +611,37 @@ impl<const N: usize> Div<f64> for Dual<N> {
 
 impl<const N: usize> Scalar for Dual<N> {
     const SECOND_ORDER: bool = false;
-    #[inline]
+    #[inline(always)]
     fn cst(v: f64) -> Self {
         Dual::constant(v)
     }
-    #[inline]
+    #[inline(always)]
     fn value(&self) -> f64 {
         self.v
     }
-    #[inline]
+    #[inline(always)]
     fn recip(self) -> Self {
         let r = 1.0 / self.v;
         self.map(r, -r * r)
     }
-    #[inline]
+    #[inline(always)]
     fn ln(self) -> Self {
         self.map(libm::log(self.v), 1.0 / self.v)
     }
-    #[inline]
+    #[inline(always)]
     fn sqrt(self) -> Self {
         let s = libm::sqrt(self.v);
         self.map(s, 0.5 / s)
     }
-    #[inline]
+    #[inline(always)]
     fn sin(self) -> Self {
         self.map(libm::sin(self.v), libm::cos(self.v))
     }
-    #[inline]
+    #[inline(always)]
     fn cos(self) -> Self {
         self.map(libm::cos(self.v), -libm::sin(self.v))
     }
-    #[inline]
+    #[inline(always)]
     fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self {
         let mut o = Self::constant(outer.v);
         for a in 0..K {

@@ -110,15 +110,13 @@ fn regularized_h<S: Scalar>(settings: &OcpSettings, f: &[S; 7], p: &[f64; 7], u:
 /// the state alone (atmosphere, wind, the relative-velocity frame, Mach, q-bar) is evaluated once,
 /// and the models are asked for partials in alpha only. Its values and partials equal those of
 /// [`hamiltonian`] at the same point bit for bit (test `cached_hamiltonian_equals_the_full_one`):
-/// the condition is kept twice, as plain arithmetic rounds it and as jet arithmetic does (a jet
-/// divides as a * (1/b)).
+/// a jet's value rounds as the plain number does, so one plain condition serves both.
 pub struct HamiltonianAt<'a> {
     models: &'a Models<'a>,
     env: &'a Environment,
     s: &'a OcpSettings,
     p: &'a [f64; 7],
     plain: FlightCondition<f64>,
-    jet: FlightCondition<f64>,
 }
 
 impl<'a> HamiltonianAt<'a> {
@@ -130,16 +128,14 @@ impl<'a> HamiltonianAt<'a> {
         x: &[f64; 7],
         p: &'a [f64; 7],
     ) -> Result<Self, Error> {
+        // One condition serves both: jet arithmetic rounds values as plain arithmetic does.
         let plain = flight_condition(models, env, x)?;
-        let xs: [Jet<1>; 7] = core::array::from_fn(|i| Jet::constant(x[i]));
-        let jet = flight_condition(models, env, &xs)?.map(|j| j.v);
         Ok(Self {
             models,
             env,
             s,
             p,
             plain,
-            jet,
         })
     }
 
@@ -157,7 +153,11 @@ impl<'a> HamiltonianAt<'a> {
             roll,
             side: roll_side(&self.plain.e1, &self.plain.e2, roll),
             // As `jet::<1>` rounds it: the roll a constant jet (index 1 is past the jet).
-            side_jet: roll_side(&e(&self.jet.e1), &e(&self.jet.e2), Jet::variable(roll, 1)),
+            side_jet: roll_side(
+                &e(&self.plain.e1),
+                &e(&self.plain.e2),
+                Jet::variable(roll, 1),
+            ),
         })
     }
 
@@ -191,7 +191,7 @@ impl<'a> HamiltonianAt<'a> {
 
     /// The model outputs at `alpha` as jets in alpha (the jet rounding of the condition).
     fn alpha_forces(&self, alpha: f64) -> Result<Forces<Jet<1>>, Error> {
-        let j = &self.jet;
+        let j = &self.plain;
         let [ca, cn] = self.models.aero.axial_normal_in_alpha(j.mach, alpha)?;
         let [thrust, flow] = self.models.engine.thrust_flow_in_alpha(
             j.rho,
@@ -210,7 +210,7 @@ impl<'a> HamiltonianAt<'a> {
 
     /// H with its derivatives in alpha on branch `br`: [`Self::jet`] for `K = 1` bit for bit.
     pub fn jet_on(&self, br: &Branch, alpha: f64) -> Result<Jet<1>, Error> {
-        let j = &self.jet;
+        let j = &self.plain;
         let c = j.map(Jet::<1>::constant);
         let u = Control {
             alpha: Jet::<1>::variable(alpha, 0),
@@ -225,7 +225,7 @@ impl<'a> HamiltonianAt<'a> {
     /// H with its derivatives in alpha (`K = 1`) or in (alpha, roll) (`K = 2`).
     pub fn jet<const K: usize>(&self, alpha: f64, roll: f64) -> Result<Jet<K>, Error> {
         Error::finite("roll", roll)?;
-        let j = &self.jet;
+        let j = &self.plain;
         let c = j.map(Jet::<K>::constant);
         let u = Control {
             alpha: Jet::<K>::variable(alpha, 0),
@@ -469,9 +469,14 @@ fn polish_2d(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<ControlSo
         if newton && da.abs() < c.newton_take && dr.abs() < c.newton_take {
             // Quadratic convergence: take the last step without a line search (see
             // `polish_alpha`).
-            a = (a + da).clamp(lo, hi);
-            r = clamp_roll(r + dr, s.max_roll).0;
-            j = hz.jet::<2>(a, r)?;
+            let at = (a + da).clamp(lo, hi);
+            let (rt, roll_clamped) = clamp_roll(r + dr, s.max_roll);
+            j = if at == a + da && roll_clamped == 0 {
+                stepped(&j, [da, dr])
+            } else {
+                hz.jet::<2>(at, rt)?
+            };
+            (a, r) = (at, rt);
             break;
         }
         let big = (da.abs() / max_da).max(dr.abs() / c.max_roll_step);
@@ -509,6 +514,19 @@ fn polish_2d(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<ControlSo
         finish(a, r, &j, lo, hi, c.bound_tol),
         s.max_roll,
     ))
+}
+
+/// The jet of H after the step `d` by its quadratic model: value and gradient moved, the
+/// Hessian kept (the last Newton step of a converging ascent, where the model is exact to the
+/// third order of the step and an evaluation would only confirm it).
+fn stepped<const K: usize>(j: &Jet<K>, d: [f64; K]) -> Jet<K> {
+    let mut out = *j;
+    for a in 0..K {
+        let hd: f64 = (0..K).map(|b| j.h[a][b] * d[b]).sum();
+        out.v += d[a] * (j.g[a] + 0.5 * hd);
+        out.g[a] += hd;
+    }
+    out
 }
 
 /// The control at (a, r) with its bound flag (`bound_tol`: see [`ControlSearchSettings`]).
@@ -721,9 +739,15 @@ fn polish_alpha(hz: &HamiltonianAt<'_>, start: ControlSolution) -> Result<Contro
         }
         if hh < 0.0 && da.abs() < c.newton_take {
             // Quadratic convergence: this step leaves an error of order da^2; H changes by
-            // less than its rounding, so a line search could not judge it.
-            a = (a + da).clamp(lo, hi);
-            j = hz.jet_on(&br, a)?;
+            // less than its rounding, so a line search could not judge it. Off the bounds
+            // the jet there is its quadratic model's (exact to order da^3: no evaluation).
+            let at = (a + da).clamp(lo, hi);
+            j = if at == a + da {
+                stepped(&j, [da])
+            } else {
+                hz.jet_on(&br, at)?
+            };
+            a = at;
             break;
         }
         da = da.clamp(-max_da, max_da);
