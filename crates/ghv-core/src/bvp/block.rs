@@ -95,32 +95,6 @@ impl<const N: usize> Last<N> {
     };
 }
 
-/// A window-length vector: rows `0..nl` in `t`, rows `nl..nl + N` in `b`.
-struct Rows<const N: usize> {
-    t: SVector<f64, N>,
-    b: SVector<f64, N>,
-    nl: usize,
-}
-
-impl<const N: usize> Rows<N> {
-    #[inline]
-    fn get(&self, r: usize) -> f64 {
-        if r < self.nl {
-            self.t[r]
-        } else {
-            self.b[r - self.nl]
-        }
-    }
-    #[inline]
-    fn set(&mut self, r: usize, v: f64) {
-        if r < self.nl {
-            self.t[r] = v;
-        } else {
-            self.b[r - self.nl] = v;
-        }
-    }
-}
-
 /// `max(m, |v|)`, ignoring a NaN `v` as `fmax` does (a compare, not a libm call).
 #[inline(always)]
 fn max_abs(m: f64, v: f64) -> f64 {
@@ -396,52 +370,52 @@ crate::cpu::avx2_copy! {
 #[inline(always)]
 fn solve_body<const N: usize>(stages: &mut [Stage<N>], last: &mut Last<N>, nl: usize) -> bool {
     let m = stages.len();
-    let mut w = Rows::<N> {
-        t: -last.el,
-        b: zv(),
-        nl,
-    };
+    // The window's right-hand side in one buffer: its rows (the `nl` carried over, then the N
+    // of E_{k+1}) at positions N - nl .. 2N, so window row r is `win[r]` (swaps and updates
+    // index it directly).
+    let mut buf = [[0.0_f64; N]; 2];
+    let lo = N - nl;
+    for (w, &e) in buf.as_flattened_mut()[lo..N].iter_mut().zip(last.el.iter()) {
+        *w = -e;
+    }
     for st in stages.iter_mut() {
-        w.b = -st.e;
+        let flat = buf.as_flattened_mut();
+        for (w, &e) in flat[N..].iter_mut().zip(st.e.iter()) {
+            *w = -e;
+        }
+        let win = &mut flat[lo..];
+        // The factorization swapped whole rows (its multipliers too): P first, then L.
         for j in 0..N {
             let p = st.piv[j];
             if p != j {
-                let a = w.get(j);
-                let b = w.get(p);
-                w.set(j, b);
-                w.set(p, a);
+                win.swap(j, p);
             }
         }
         for j in 0..N {
-            let wj = w.get(j);
+            let wj = win[j];
             if wj != 0.0 {
-                // Rows j+1..rows: top rows t0..nl, bottom rows b0..N (column j is contiguous).
-                let (t0, b0) = ((j + 1).min(nl), (j + 1).max(nl) - nl);
-                // Over slices: each entry's update is independent, so this vectorizes.
-                let ct = &col(&st.tl, j)[t0..nl];
-                for (t, &c) in w.t.as_mut_slice()[t0..nl].iter_mut().zip(ct) {
-                    *t -= c * wj;
+                // Rows j+1..nl (the top block, `tl`'s column j), then rows max(j+1, nl)..nl+N
+                // (the bottom block, `bl`'s column j): contiguous columns, so this vectorizes.
+                if j + 1 < nl {
+                    let ct = &col(&st.tl, j)[j + 1..nl];
+                    for (t, &c) in win[j + 1..nl].iter_mut().zip(ct) {
+                        *t -= c * wj;
+                    }
                 }
+                let b0 = (j + 1).max(nl) - nl;
                 let cb = &col(&st.bl, j)[b0..N];
-                for (b, &c) in w.b.as_mut_slice()[b0..N].iter_mut().zip(cb) {
+                for (b, &c) in win[nl + b0..nl + N].iter_mut().zip(cb) {
                     *b -= c * wj;
                 }
             }
         }
-        for j in 0..N {
-            st.c[j] = w.get(j);
-        }
-        let mut t = zv::<N>();
-        for r in 0..nl {
-            t[r] = w.get(N + r);
-        }
-        w.t = t;
+        st.c.as_mut_slice().copy_from_slice(&win[..N]);
+        // Window rows N..N+nl are the next window's top rows.
+        flat.copy_within(2 * N - nl..2 * N, lo);
     }
     // Last window: rows [left-over (nl); right conditions (N - nl)].
     let mut x = zv::<N>();
-    for r in 0..nl {
-        x[r] = w.t[r];
-    }
+    x.as_mut_slice()[..nl].copy_from_slice(&buf.as_flattened()[lo..N]);
     for r in nl..N {
         x[r] = -last.er[r - nl];
     }
@@ -489,17 +463,22 @@ fn solve_body<const N: usize>(stages: &mut [Stage<N>], last: &mut Last<N>, nl: u
         for r in 0..N {
             rhs[r] -= s[r];
         }
-        for j in (0..N).rev() {
-            let (u, row) = if j < nl {
-                (&st.tl, j)
-            } else {
-                (&st.bl, j - nl)
-            };
+        // U_k's rows nl..N are `bl`'s rows 0..N-nl, its rows 0..nl `tl`'s: each block's rows
+        // solved bottom up in one loop (no per-row choice of block).
+        for j in (nl..N).rev() {
+            let row = j - nl;
             let mut s = rhs[j];
             for c in j + 1..N {
-                s -= u[(row, c)] * rhs[c];
+                s -= st.bl[(row, c)] * rhs[c];
             }
-            rhs[j] = s / u[(row, j)];
+            rhs[j] = s / st.bl[(row, j)];
+        }
+        for j in (0..nl).rev() {
+            let mut s = rhs[j];
+            for c in j + 1..N {
+                s -= st.tl[(j, c)] * rhs[c];
+            }
+            rhs[j] = s / st.tl[(j, j)];
         }
         finite &= rhs.iter().all(|v| v.is_finite());
         st.dy = rhs;
