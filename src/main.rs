@@ -898,6 +898,10 @@ fn print_sim_summary(sc: &Scenario, r: &SimResult) {
         r.replan_ms_p99,
         r.replan_ms_max
     );
+    println!(
+        "  {:<28} median {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        "re-plan CPU time", r.replan_cpu_ms_median, r.replan_cpu_ms_p99, r.replan_cpu_ms_max
+    );
 }
 
 /// The `[campaign]` and `[dispersions]` sections of a campaign spec.

@@ -142,6 +142,14 @@ pub struct SimResult {
     pub replan_ms_p99: f64,
     /// Largest re-plan wall time (ms).
     pub replan_ms_max: f64,
+    /// Median re-plan CPU time of the simulating thread (ms): the wall time less preemption
+    /// and, on a virtual machine, the hypervisor's steal (what a dedicated core would take;
+    /// NaN where the platform has no thread clock).
+    pub replan_cpu_ms_median: f64,
+    /// 99th percentile of the re-plan CPU times (ms).
+    pub replan_cpu_ms_p99: f64,
+    /// Largest re-plan CPU time (ms).
+    pub replan_cpu_ms_max: f64,
     /// Median Newton iterations per re-plan.
     pub replan_iterations_median: f64,
     /// Commands the guidance gave from its fallback (a state its models refused).
@@ -223,6 +231,9 @@ pub struct CycleRecord {
     pub residual: f64,
     /// Wall time of the re-plan call (ms).
     pub wall_ms: f64,
+    /// CPU time of the re-plan call on the simulating thread (ms; see
+    /// `SimResult::replan_cpu_ms_median`).
+    pub cpu_ms: f64,
     /// Free final time (true) or held (false).
     pub free_final_time: bool,
     /// The flown plan is the real-time step on the last cycle's factorization (no Jacobian this
@@ -406,7 +417,9 @@ pub fn simulate_with(
         }
         if !open_loop && !truth.done() && !late {
             let wall = std::time::Instant::now();
+            let cpu = thread_cpu_s();
             let info = guidance.replan(&nav);
+            let cpu_ms = (thread_cpu_s() - cpu) * 1e3;
             let wall_ms = wall.elapsed().as_secs_f64() * 1e3;
             if let CycleOutcome::Nav(f) = info.outcome {
                 if !injected {
@@ -430,6 +443,7 @@ pub fn simulate_with(
                     attempt: info.outcome.attempt(),
                     residual: info.residual,
                     wall_ms,
+                    cpu_ms,
                     free_final_time: info.free_final_time,
                     stale_step: info.stale_step,
                     time_to_go_s: info.plan_end_s - t,
@@ -503,6 +517,10 @@ pub fn simulate_with(
     // `median` sorts, so the percentile below reads sorted values.
     let ms_median = median(&mut ms);
     let ms_p99 = percentile(&ms, 0.99);
+    let mut cpu: Vec<f64> = cycles.iter().map(|c| c.cpu_ms).collect();
+    let cpu_max = cpu.iter().copied().fold(0.0, f64::max);
+    let cpu_median = median(&mut cpu);
+    let cpu_p99 = percentile(&cpu, 0.99);
     if !min_phi.is_finite() {
         min_phi = last_cmd.throttle;
         min_eta = last_cmd.eta;
@@ -538,6 +556,9 @@ pub fn simulate_with(
         replan_ms_median: ms_median,
         replan_ms_p99: ms_p99,
         replan_ms_max: ms_max,
+        replan_cpu_ms_median: cpu_median,
+        replan_cpu_ms_p99: cpu_p99,
+        replan_cpu_ms_max: cpu_max,
         replan_iterations_median: median(&mut its),
         command_faults: faults,
         fault_events: events,
@@ -547,4 +568,26 @@ pub fn simulate_with(
         cycles,
         histories: hist,
     })
+}
+
+/// CPU time of the calling thread (s): it stops while the thread is preempted and, under a
+/// hypervisor with steal accounting, while the virtual CPU is not running.
+#[cfg(unix)]
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the call only writes it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// No thread clock here: NaN.
+#[cfg(not(unix))]
+fn thread_cpu_s() -> f64 {
+    f64::NAN
 }

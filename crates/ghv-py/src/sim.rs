@@ -170,6 +170,22 @@ impl SimResult {
     fn replan_ms_max(&self) -> f64 {
         self.inner.replan_ms_max
     }
+    /// Median re-plan CPU time of the simulating thread (ms; the wall time less preemption and
+    /// a hypervisor's steal).
+    #[getter]
+    fn replan_cpu_ms_median(&self) -> f64 {
+        self.inner.replan_cpu_ms_median
+    }
+    /// 99th percentile of the re-plan CPU times (ms).
+    #[getter]
+    fn replan_cpu_ms_p99(&self) -> f64 {
+        self.inner.replan_cpu_ms_p99
+    }
+    /// Largest re-plan CPU time (ms).
+    #[getter]
+    fn replan_cpu_ms_max(&self) -> f64 {
+        self.inner.replan_cpu_ms_max
+    }
     /// Median Newton iterations per re-plan.
     #[getter]
     fn replan_iterations_median(&self) -> f64 {
@@ -213,7 +229,7 @@ impl SimResult {
     }
 
     /// Per-cycle re-plan records, a list of dicts (`time_s`, `status`, `iterations`, `attempt`,
-    /// `residual`, `wall_ms`, `free_final_time`, `stale_step`, `time_to_go_s`,
+    /// `residual`, `wall_ms`, `cpu_ms`, `free_final_time`, `stale_step`, `time_to_go_s`,
     /// `predicted_weight_lb`); empty
     /// open loop.
     #[getter]
