@@ -8,8 +8,13 @@
 //! timed call is the whole slow-loop call: the navigation checks, the cycle decisions (due,
 //! open-loop tail, free or held final time), the warm start, the attempts and the plan swap.
 //!
-//! `guidance/cycle_m100_baseline_simd`: the same with the hot loops' baseline (SSE2) copies
-//! (`ghv_core::cpu`), for the AVX2 copies' gain in one run.
+//! Its real-time step runs on the factorization the nominal plan's last Newton iteration left
+//! (`reuse_factorization`, the default; as every cycle after a good one does):
+//! `guidance/cycle_m100_fresh` is the same cycle with a fresh Jacobian (`reuse_factorization`
+//! off), the cost of a refresh cycle.
+//!
+//! `guidance/cycle_m100_baseline_simd`: the default cycle with the hot loops' baseline (SSE2)
+//! copies (`ghv_core::cpu`), for the AVX2 copies' gain in one run.
 //!
 //! `guidance/command`: the fast loop, [`Guidance::command`] at that state after the re-plan
 //! (the held first attitude plus the q-bar throttle law on the planning models).
@@ -29,14 +34,13 @@ fn bench(c: &mut Criterion) {
     sc.truth.wind = "default".into();
     let nominal = Nominal::plan(&sc).expect("nominal plan");
     let cfg = sc.guidance_config().expect("config");
-    let fresh = || {
-        Guidance::new_boxed(
-            &cfg,
-            nominal.planning.clone(),
-            Some(&nominal.solution.nodes),
-        )
-        .expect("guidance")
+    let mut cfg_fresh = cfg;
+    cfg_fresh.reuse_factorization = false;
+    let build = |cfg: &ghv_guidance::config::GuidanceConfig| {
+        Guidance::new_boxed(cfg, nominal.planning.clone(), Some(&nominal.solution.nodes))
+            .expect("guidance")
     };
+    let fresh = || build(&cfg);
     // Fly 1 s on the truth winds with the first command.
     let g = fresh();
     let first = g.plan().first;
@@ -55,22 +59,24 @@ fn bench(c: &mut Criterion) {
     let mut grp = c.benchmark_group("guidance");
     grp.sample_size(30)
         .measurement_time(Duration::from_secs(10));
-    let cycle = |b: &mut criterion::Bencher<'_>| {
+    let cycle = |b: &mut criterion::Bencher<'_>, cfg: &ghv_guidance::config::GuidanceConfig| {
         b.iter_batched_ref(
-            fresh,
+            || build(cfg),
             |g| {
                 let info = g.replan(&nav);
                 assert!(info.outcome.converged(), "{info:?}");
+                assert_eq!(info.stale_step, cfg.reuse_factorization, "{info:?}");
                 black_box(g.plan().final_mass)
             },
             BatchSize::PerIteration,
         )
     };
-    grp.bench_function("cycle_m100", cycle);
+    grp.bench_function("cycle_m100", |b| cycle(b, &cfg));
+    grp.bench_function("cycle_m100_fresh", |b| cycle(b, &cfg_fresh));
     // The same cycle on the baseline (SSE2) copies of the hot loops (`ghv_core::cpu`): the
     // AVX2 copies' gain in one run; the numbers are the same.
     ghv_core::cpu::set_baseline_only(true);
-    grp.bench_function("cycle_m100_baseline_simd", cycle);
+    grp.bench_function("cycle_m100_baseline_simd", |b| cycle(b, &cfg));
     ghv_core::cpu::set_baseline_only(false);
     let mut g = fresh();
     let info = g.replan(&nav);

@@ -770,6 +770,10 @@ impl Guidance {
                 iterations: r.iterations,
             });
         }
+        // Its last factorization is of the same problem (free final time) at t = 0: the first
+        // cycle's real-time step may run on it.
+        self.factored = Some(true);
+        self.last_contraction = 0.0;
         let models = self.models.models();
         self.plans[0]
             .fill(&models, &self.env, &global, &self.ws, 0.0)
