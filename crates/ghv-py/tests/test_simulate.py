@@ -62,6 +62,9 @@ SUMMARY = [
     "replan_ms_median",
     "replan_ms_p99",
     "replan_ms_max",
+    "replan_cpu_ms_median",
+    "replan_cpu_ms_p99",
+    "replan_cpu_ms_max",
     "replan_iterations_median",
     "plan_final_time_s",
     "plan_final_weight_lb",
@@ -69,14 +72,23 @@ SUMMARY = [
     "steps",
 ]
 
-# Wall-clock fields: the only ones that differ between two identical runs.
-WALL = {"replan_ms_median", "replan_ms_p99", "replan_ms_max"}
+# Wall-clock and CPU-time fields: the only ones that differ between two identical runs.
+WALL = {
+    "replan_ms_median",
+    "replan_ms_p99",
+    "replan_ms_max",
+    "replan_cpu_ms_median",
+    "replan_cpu_ms_p99",
+    "replan_cpu_ms_max",
+}
 
 
 def without_wall(d):
-    """A SimResult dict without its wall times (top level and per cycle)."""
+    """A SimResult dict without its wall and CPU times (top level and per cycle)."""
     out = {k: v for k, v in d.items() if k not in WALL}
-    out["cycles"] = [{k: v for k, v in c.items() if k != "wall_ms"} for c in d["cycles"]]
+    out["cycles"] = [
+        {k: v for k, v in c.items() if k not in ("wall_ms", "cpu_ms")} for c in d["cycles"]
+    ]
     return out
 
 
