@@ -948,9 +948,9 @@ impl Guidance {
     /// before. With `reuse_factorization` (the default) that step runs on the factorization the
     /// last cycle left (no Jacobian sweep, no factorization) while the last flown step
     /// contracted by [`RTI_REFRESH_CONTRACTION`] or better; a refused stale step is followed
-    /// by one with a fresh Jacobian. Otherwise the main attempt goes on from the last step's
-    /// iterate (each step counts against the budget) and the retry starts from the moved plan
-    /// again (README, closed-loop table).
+    /// by one with a fresh Jacobian from the moved plan. Otherwise the main attempt goes on from
+    /// the fresh step's iterate (each step counts against the budget) and the retry starts from
+    /// the moved plan again (README, closed-loop table).
     pub fn replan(&mut self, nav: &NavState) -> CycleInfo {
         let t = nav.t_s;
         let x = match self.accept(nav) {
@@ -1097,8 +1097,8 @@ impl Guidance {
         };
         let budget = self.cycle_budget;
         let idle = 1 - self.active;
-        // The refused step's iterate is where the main attempt goes on (the same problem, one
-        // Newton iteration further than the moved plan: repeating that iteration is waste).
+        // A refused fresh step's iterate is where the main attempt goes on (the same problem,
+        // one Newton iteration further than the moved plan: repeating that iteration is waste).
         let mut stepped = false;
         // What the workspace's factorization is of: set again below when this cycle's main
         // attempt converges (every solve here refactors or keeps the one it reused).
@@ -1110,7 +1110,7 @@ impl Guidance {
             // The real-time iteration: one Newton step of the main attempt on the moved plan,
             // first with the last cycle's factorization (a stale Jacobian: no Jacobian sweep, no
             // factorization) when that cycle factored the same problem, then, if the
-            // convergence monitor refuses it, with a fresh Jacobian from where it ended. Each
+            // convergence monitor refuses it, with a fresh Jacobian, again from the moved plan. Each
             // step is one of the cycle budget's iterations; the monitor flies a step only when
             // it contracts to RTI_ACCEPT_RESIDUAL, else the full warm re-solve below goes on
             // from the last step's iterate.
@@ -1130,14 +1130,18 @@ impl Guidance {
                     reuse_factorization: reuse,
                     ..warm_bvp_settings()
                 };
-                if !stepped && self.warm_start(t_s, free_i, to_go_s).is_err() {
+                // Each step from the moved plan: a refused stale step's iterate went where a
+                // stale Jacobian pointed, a worse start than the moved plan (the 2,000-run
+                // campaign: 15 failed re-plans going on from it, 1 starting over).
+                if self.warm_start(t_s, free_i, to_go_s).is_err() {
                     break;
                 }
                 let Some(r) = self.one_step(x, free_i, search, to_go_s, &one) else {
                     break;
                 };
                 total += r.iterations;
-                stepped = true;
+                // The main attempt goes on from a refused fresh step's iterate only.
+                stepped = !reuse;
                 let r0 = r.history().first().copied().unwrap_or(f64::INFINITY);
                 let ok = r.converged()
                     || (r.status == BvpStatus::MaxIterations
