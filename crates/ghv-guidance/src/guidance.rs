@@ -88,9 +88,9 @@ pub const RTI_CONTRACTION: f64 = 0.5;
 
 /// Step halvings of the real-time step on the last cycle's factorization. One: a stale step
 /// whose full length raises `||E||^2` often contracts at half length (over the 13 closed-loop
-/// cases of the README it turns 11-17 of the refused stale steps of the CL0 and density x1.1
-/// runs into flown ones); more halvings change nothing there, and a step that needs them is
-/// better taken with a fresh Jacobian.
+/// cases of the README it turns 6-17 of the CL0 and density x1.1 runs' refused stale steps into
+/// flown ones); more halvings change nothing there, and a step that needs them is better taken
+/// with a fresh Jacobian.
 pub const RTI_STALE_HALVINGS: usize = 1;
 
 /// The kept factorization is refreshed (the cycle's step takes a fresh Jacobian at once) when
