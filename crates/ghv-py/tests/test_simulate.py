@@ -73,14 +73,7 @@ SUMMARY = [
 ]
 
 # Wall-clock and CPU-time fields: the only ones that differ between two identical runs.
-WALL = {
-    "replan_ms_median",
-    "replan_ms_p99",
-    "replan_ms_max",
-    "replan_cpu_ms_median",
-    "replan_cpu_ms_p99",
-    "replan_cpu_ms_max",
-}
+WALL = {k for k in SUMMARY if k.startswith(("replan_ms_", "replan_cpu_ms_"))}
 
 
 def without_wall(d):
