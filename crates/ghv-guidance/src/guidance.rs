@@ -1131,8 +1131,9 @@ impl Guidance {
                     ..warm_bvp_settings()
                 };
                 // Each step from the moved plan: a refused stale step's iterate went where a
-                // stale Jacobian pointed, a worse start than the moved plan (the 2,000-run
-                // campaign: 15 failed re-plans going on from it, 1 starting over).
+                // stale Jacobian pointed, a worse start than the moved plan (the 13 runs of the
+                // 2,000-run campaign with failed re-plans going on from it: 15 of them, 1 when
+                // starting over).
                 if self.warm_start(t_s, free_i, to_go_s).is_err() {
                     break;
                 }
