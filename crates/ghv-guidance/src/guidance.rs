@@ -1108,58 +1108,49 @@ impl Guidance {
         self.factored = None;
         if self.cfg.real_time_iterations && budget > 0 {
             // The real-time iteration: one Newton step of the main attempt on the moved plan,
-            // first with the last cycle's factorization (a stale Jacobian: no Jacobian sweep, no
-            // factorization) when that cycle factored the same problem, then, if the
-            // convergence monitor refuses it, with a fresh Jacobian, again from the moved plan. Each
-            // step is one of the cycle budget's iterations; the monitor flies a step only when
-            // it contracts to RTI_ACCEPT_RESIDUAL, else the full warm re-solve below goes on
-            // from the last step's iterate.
+            // on the last cycle's factorization (a stale Jacobian: no Jacobian sweep, no
+            // factorization) when that cycle factored the same problem and two of the budget's
+            // iterations are left. The solver's monitor keeps that step only when it contracts
+            // to RTI_ACCEPT_RESIDUAL and by RTI_CONTRACTION; else it goes back to the moved plan
+            // and steps with a fresh Jacobian there (a refused stale step's iterate went where a
+            // stale Jacobian pointed, a worse start: the 13 runs of the 2,000-run campaign with
+            // failed re-plans going on from it had 15 of them, 1 when starting over). A
+            // fresh step flies when it passes the same monitor, else the full warm re-solve
+            // below goes on from its iterate. Each step is one of the cycle budget's iterations.
             let (search, free_i, _, _) = attempts[0];
-            let steps: [(bool, usize); 2] = [
-                (true, RTI_STALE_HALVINGS),
-                (false, warm_bvp_settings().max_halvings),
-            ];
-            for &(reuse, halvings) in steps.iter().filter(|s| stale || !s.0) {
-                if total >= budget {
-                    break;
-                }
-                let one = BvpSettings {
-                    max_iterations: 1,
-                    chord_iterations: 0,
-                    max_halvings: halvings,
-                    reuse_factorization: reuse,
-                    ..warm_bvp_settings()
-                };
-                // Each step from the moved plan: a refused stale step's iterate went where a
-                // stale Jacobian pointed, a worse start than the moved plan (the 13 runs of the
-                // 2,000-run campaign with failed re-plans going on from it: 15 of them, 1 when
-                // starting over).
-                if self.warm_start(t_s, free_i, to_go_s).is_err() {
-                    break;
-                }
-                let Some(r) = self.one_step(x, free_i, search, to_go_s, &one) else {
-                    break;
-                };
-                total += r.iterations;
-                // The main attempt goes on from a refused fresh step's iterate only.
-                stepped = !reuse;
-                let r0 = r.history().first().copied().unwrap_or(f64::INFINITY);
-                let ok = r.converged()
-                    || (r.status == BvpStatus::MaxIterations
-                        && r.residual <= RTI_ACCEPT_RESIDUAL
-                        && r.residual <= RTI_CONTRACTION * r0);
-                if ok {
-                    let settings = self.replan_settings(search, free_i);
-                    let models = self.models.models();
-                    if self.plans[idle]
-                        .fill(&models, &self.env, &settings, &self.ws, t_s)
-                        .is_ok()
-                    {
-                        self.factored = Some(free_i);
-                        self.last_contraction = r.residual / r0;
-                        return Ok((total, Attempt::Main, r.residual, reuse));
+            let stale = stale && budget >= 2;
+            let one = BvpSettings {
+                max_iterations: 1,
+                chord_iterations: 0,
+                reuse_factorization: stale,
+                stale_max_halvings: RTI_STALE_HALVINGS,
+                stale_max_residual: RTI_ACCEPT_RESIDUAL,
+                stale_contraction: RTI_CONTRACTION,
+                ..warm_bvp_settings()
+            };
+            if self.warm_start(t_s, free_i, to_go_s).is_ok() {
+                if let Some(r) = self.one_step(x, free_i, search, to_go_s, &one) {
+                    total += r.iterations + usize::from(r.stale_refused);
+                    let flown_stale = stale && r.jacobian_calls == 0;
+                    // The main attempt goes on from a fresh step's iterate.
+                    stepped = r.jacobian_calls > 0;
+                    let r0 = r.history().first().copied().unwrap_or(f64::INFINITY);
+                    let ok = r.converged()
+                        || (r.status == BvpStatus::MaxIterations
+                            && r.residual <= RTI_ACCEPT_RESIDUAL
+                            && r.residual <= RTI_CONTRACTION * r0);
+                    if ok {
+                        let settings = self.replan_settings(search, free_i);
+                        let models = self.models.models();
+                        if self.plans[idle]
+                            .fill(&models, &self.env, &settings, &self.ws, t_s)
+                            .is_ok()
+                        {
+                            self.factored = Some(free_i);
+                            self.last_contraction = r.residual / r0;
+                            return Ok((total, Attempt::Main, r.residual, flown_stale));
+                        }
                     }
-                    break;
                 }
             }
         }

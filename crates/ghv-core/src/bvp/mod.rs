@@ -239,8 +239,16 @@ pub struct BvpSettings<const N: usize> {
     /// The first iteration reuses the factorization kept from the last solve on the same grid
     /// (when there is one) instead of a fresh Jacobian: a step with a stale Jacobian, for a
     /// problem near the one factored (a re-plan from the last cycle's). A step that does not
-    /// decrease `||E||^2` is retried with a fresh Jacobian, as for chord iterations.
+    /// decrease `||E||^2` within `stale_max_halvings`, or that the monitor below refuses, is
+    /// retried from the same iterate with a fresh Jacobian in the same iteration.
     pub reuse_factorization: bool,
+    /// The stale step's own halving cap (the smaller of this and `max_halvings` applies to it).
+    pub stale_max_halvings: usize,
+    /// A stale step is kept only if it ends with `max |E|` at most this...
+    pub stale_max_residual: f64,
+    /// ...and at most this times `max |E|` before it (the real-time iteration's convergence
+    /// monitor); otherwise the solver goes back and takes a fresh Jacobian in the same iteration.
+    pub stale_contraction: f64,
 }
 
 impl<const N: usize> Default for BvpSettings<N> {
@@ -254,6 +262,9 @@ impl<const N: usize> Default for BvpSettings<N> {
             max_step: SVector::repeat(f64::INFINITY),
             chord_iterations: 0,
             reuse_factorization: false,
+            stale_max_halvings: 60,
+            stale_max_residual: f64::INFINITY,
+            stale_contraction: f64::INFINITY,
         }
     }
 }
@@ -279,6 +290,20 @@ impl<const N: usize> BvpSettings<N> {
         }
         Error::in_range("tol_residual", self.tol_residual, f64::MIN_POSITIVE, 1e300)?;
         Error::in_range("tol_step", self.tol_step, 0.0, 1e300)?;
+        for (what, v) in [
+            ("stale_max_residual", self.stale_max_residual),
+            ("stale_contraction", self.stale_contraction),
+        ] {
+            // Infinity: no bound.
+            if v.is_nan() || v <= 0.0 {
+                return Err(Error::OutOfRange {
+                    what,
+                    value: v,
+                    min: f64::MIN_POSITIVE,
+                    max: f64::INFINITY,
+                });
+            }
+        }
         for i in 0..N {
             Error::in_range("scale", self.scale[i], f64::MIN_POSITIVE, 1e300)?;
             let m = self.max_step[i];
@@ -316,7 +341,8 @@ pub enum BvpStatus {
 pub struct BvpReport {
     /// How it ended.
     pub status: BvpStatus,
-    /// Newton iterations taken (Jacobian factorizations).
+    /// Newton iterations taken (steps on a fresh or a kept factorization; a refused stale step,
+    /// retried in its iteration, is not one).
     pub iterations: usize,
     /// `max |E|` at the returned iterate.
     pub residual: f64,
@@ -334,6 +360,9 @@ pub struct BvpReport {
     pub residual_evaluations: usize,
     /// Step halvings over all iterations.
     pub halvings: usize,
+    /// The stale step ([`BvpSettings::reuse_factorization`]) was refused and the iteration
+    /// retried with a fresh Jacobian (the refused step is not counted in `iterations`).
+    pub stale_refused: bool,
     /// The last error returned by the problem, if any (such trial points count as non-finite).
     pub problem_error: Option<Error>,
 }
@@ -352,6 +381,7 @@ impl BvpReport {
             jacobian_calls: 0,
             residual_evaluations: 0,
             halvings: 0,
+            stale_refused: false,
             problem_error: None,
         }
     }

@@ -980,3 +980,72 @@ fn reused_factorization_steps_a_nearby_problem() {
         .unwrap();
     assert_eq!(other.jacobian_calls, 100, "{other:?}");
 }
+
+#[test]
+fn refused_stale_step_is_retried_fresh_in_its_iteration() {
+    // Bratu lambda = 1 solved, then one iteration at lambda = 1.05 on the kept factorization
+    // with a monitor no stale step can pass (contraction 1e-9): the solver goes back and steps
+    // with a fresh Jacobian in the same iteration, landing where a fresh one-iteration solve
+    // from the same start lands; with the monitor passable (contraction 0.5) the stale step is
+    // kept, as without a monitor.
+    let m = 100;
+    let mut ws = BvpWorkspace::<2, 100>::new_boxed();
+    let start = |t: f64| V::<2>::new(0.1 * (core::f64::consts::PI * t).sin(), 0.0);
+    let mut y_base = guess(m, 0.0, 1.0, start);
+    let base = ws
+        .solve(
+            &mut Bratu { lambda: 1.0 },
+            0.0,
+            1.0,
+            &mut y_base,
+            &BvpSettings::default(),
+        )
+        .unwrap();
+    assert!(base.converged(), "{base:?}");
+    let one = |contraction: f64| BvpSettings {
+        reuse_factorization: true,
+        max_iterations: 1,
+        stale_contraction: contraction,
+        ..BvpSettings::default()
+    };
+    let mut y = y_base.clone();
+    let refused = ws
+        .solve(&mut Bratu { lambda: 1.05 }, 0.0, 1.0, &mut y, &one(1e-9))
+        .unwrap();
+    assert!(refused.stale_refused, "{refused:?}");
+    assert_eq!(refused.iterations, 1, "{refused:?}");
+    assert_eq!(refused.jacobian_calls, m, "{refused:?}");
+    let mut y_fresh = y_base.clone();
+    let fresh = ws
+        .solve(
+            &mut Bratu { lambda: 1.05 },
+            0.0,
+            1.0,
+            &mut y_fresh,
+            &BvpSettings {
+                max_iterations: 1,
+                ..BvpSettings::default()
+            },
+        )
+        .unwrap();
+    assert_eq!(fresh.jacobian_calls, m, "{fresh:?}");
+    for k in 0..=m {
+        for i in 0..2 {
+            assert!((y[k][i] - y_fresh[k][i]).abs() < 1e-12, "node {k}");
+        }
+    }
+    assert!((refused.residual - fresh.residual).abs() <= 1e-12 * fresh.residual.max(1e-300));
+    // The solve above factored lambda = 1.05 at the start: step lambda = 1.05 -> 1.1 on it.
+    let kept = ws
+        .solve(&mut Bratu { lambda: 1.1 }, 0.0, 1.0, &mut y, &one(0.5))
+        .unwrap();
+    assert!(!kept.stale_refused && kept.jacobian_calls == 0, "{kept:?}");
+    let h = kept.history();
+    assert!(h[1] <= 0.5 * h[0], "{h:?}");
+    // A monitor setting that is not a positive number is an error, not a silent default.
+    let bad = BvpSettings::<2> {
+        stale_max_residual: f64::NAN,
+        ..BvpSettings::default()
+    };
+    assert!(bad.validate().is_err());
+}

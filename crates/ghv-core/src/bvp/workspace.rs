@@ -594,12 +594,18 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         rep.record(rmax);
         self.backup(y);
         let mut since_fresh = usize::MAX; // iterations since the last fresh Jacobian
-                                          // A factorization kept from an earlier solve on this grid (a stale Jacobian) serves
-                                          // the first iteration when asked for: the real-time iteration's chord step.
+                                          // A factorization kept from an earlier solve on this grid (a stale Jacobian) serves the
+                                          // first iteration when asked for: the real-time iteration's step.
         let stale_first = settings.reuse_factorization && self.factored;
-        for it in 0..settings.max_iterations {
+        // `y` was put back after a refused reused step without a sweep there: the problem's
+        // per-interval caches are the refused trial's, so the fresh Jacobian sweep evaluates
+        // from scratch (and gives the residual the restore sweep would have).
+        let mut restored = false;
+        let mut it = 0;
+        while it < settings.max_iterations {
             rep.iterations = it + 1;
-            let reuse = (it == 0 && stale_first) || since_fresh < settings.chord_iterations;
+            let stale = it == 0 && stale_first && !rep.stale_refused;
+            let reuse = stale || since_fresh < settings.chord_iterations;
             if reuse {
                 // Chord step: the stored factorization with the residual of the accepted iterate.
                 since_fresh = since_fresh.saturating_add(1);
@@ -610,12 +616,18 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
             } else {
                 since_fresh = 0;
                 // Jacobian at the accepted iterate (the backup equals y here), which is where
-                // the last residual sweep was made: the initial one, the accepted trial's or the
-                // one after a restore.
+                // the last residual sweep was made (the initial one or the accepted trial's)
+                // unless `restored`.
                 rep.jacobian_calls += self.m;
                 let mut unused = 0;
-                match self.sweep(problem, y, true, true, &mut unused) {
-                    Ok(_) => self.phase = PHASE_ASSEMBLED,
+                match self.sweep(problem, y, true, !restored, &mut unused) {
+                    Ok((rm, ph)) => {
+                        self.phase = PHASE_ASSEMBLED;
+                        if restored {
+                            (rmax, phi) = (rm, ph);
+                            restored = false;
+                        }
+                    }
                     Err(fail) => {
                         if let EvalFail::Problem(e) = fail {
                             rep.problem_error = Some(e);
@@ -671,12 +683,28 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
             // Step halving, Eq. (6.25): the first sigma = 2^-i that decreases ||E||^2.
             let mut accepted = None;
             let mut sigma = sigma0;
-            for i in 0..=settings.max_halvings {
+            let halvings = if stale {
+                settings.max_halvings.min(settings.stale_max_halvings)
+            } else {
+                settings.max_halvings
+            };
+            for i in 0..=halvings {
                 self.trial(y, sigma);
                 if let Some((rm, ph)) = self.eval(problem, y, &mut rep) {
-                    if ph < phi || (small && rm <= settings.tol_residual) {
+                    if small && rm <= settings.tol_residual {
                         accepted = Some((rm, ph, sigma));
                         rep.halvings += i;
+                        break;
+                    }
+                    if ph < phi {
+                        // The stale step's monitor judges the first decreasing trial.
+                        if !stale
+                            || (rm <= settings.stale_max_residual
+                                && rm <= settings.stale_contraction * rmax)
+                        {
+                            accepted = Some((rm, ph, sigma));
+                            rep.halvings += i;
+                        }
                         break;
                     }
                 }
@@ -700,9 +728,18 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                     self.backup(y);
                 }
                 None if reuse && !small => {
-                    // The stale Jacobian's step failed: back to the accepted iterate, fresh Jacobian.
+                    // The stale Jacobian's step failed: back to the accepted iterate, fresh
+                    // Jacobian (in this iteration for the stale step, else in the next one).
                     self.restore(y);
-                    if self.eval(problem, y, &mut rep).is_none() {
+                    since_fresh = usize::MAX;
+                    if stale {
+                        rep.stale_refused = true;
+                        restored = true;
+                        continue;
+                    }
+                    if it + 1 < settings.max_iterations {
+                        restored = true;
+                    } else if self.eval(problem, y, &mut rep).is_none() {
                         return Ok(self.restore_and_finish(
                             problem,
                             y,
@@ -710,7 +747,6 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                             BvpStatus::NonFinite,
                         ));
                     }
-                    since_fresh = usize::MAX;
                 }
                 None => {
                     let status = if small {
@@ -721,6 +757,7 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                     return Ok(self.restore_and_finish(problem, y, &mut rep, status));
                 }
             }
+            it += 1;
         }
         rep.status = BvpStatus::MaxIterations;
         Ok(rep)
