@@ -148,6 +148,13 @@ impl<const N: usize> Jet<N> {
         self.map(c, -s, -c)
     }
 
+    /// Sine and cosine from one argument reduction (`libm::sincos`: the kernels of `sin` and
+    /// `cos`, the same values).
+    pub fn sin_cos(&self) -> (Self, Self) {
+        let (s, c) = libm::sincos(self.v);
+        (self.map(s, c, -s), self.map(c, -s, -c))
+    }
+
     /// Power with a constant exponent.
     pub fn powf(&self, p: f64) -> Self {
         let x = self.v;
@@ -336,6 +343,8 @@ pub trait Scalar:
     fn sin(self) -> Self;
     /// Cosine.
     fn cos(self) -> Self;
+    /// `(sin, cos)`, sharing the work of the two.
+    fn sin_cos(self) -> (Self, Self);
     /// Composes a model output given as a jet in its `K` inputs with those inputs.
     fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self;
 }
@@ -372,6 +381,10 @@ impl Scalar for f64 {
         libm::cos(self)
     }
     #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        libm::sincos(self)
+    }
+    #[inline(always)]
     fn lift<const K: usize>(outer: &Jet<K>, _inner: &[Self; K]) -> Self {
         outer.v
     }
@@ -405,6 +418,10 @@ impl<const N: usize> Scalar for Jet<N> {
     #[inline(always)]
     fn cos(self) -> Self {
         Jet::cos(&self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        Jet::sin_cos(&self)
     }
     #[inline(always)]
     fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self {
@@ -640,6 +657,11 @@ impl<const N: usize> Scalar for Dual<N> {
     #[inline(always)]
     fn cos(self) -> Self {
         self.map(libm::cos(self.v), -libm::sin(self.v))
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = libm::sincos(self.v);
+        (self.map(s, c), self.map(c, -s))
     }
     #[inline(always)]
     fn lift<const K: usize>(outer: &Jet<K>, inner: &[Self; K]) -> Self {

@@ -375,7 +375,7 @@ impl Us76 {
         let a = self.sinusoid_amplitude;
         let w = 2.0 * core::f64::consts::PI / (self.sinusoid_wavelength_km * 1000.0);
         let arg = w * z + self.sinusoid_phase_deg * (core::f64::consts::PI / 180.0);
-        let (s, c) = (libm::sin(arg), libm::cos(arg));
+        let (s, c) = libm::sincos(arg);
         [f * (1.0 + a * s), f * a * w * c, -f * a * w * w * s]
     }
 }

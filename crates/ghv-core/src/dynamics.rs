@@ -126,14 +126,14 @@ pub fn body_axes<S: Scalar>(
 /// It depends on the roll alone, so a search over alpha at one roll computes it once.
 #[inline(always)]
 pub fn roll_side<S: Scalar>(e1: &[S; 3], e2: &[S; 3], roll: S) -> [S; 3] {
-    let (sr, cr) = (roll.sin(), roll.cos());
+    let (sr, cr) = roll.sin_cos();
     v3::add(&v3::scale(e1, cr), &v3::scale(e2, sr))
 }
 
 /// [`body_axes`] from the lift side [`roll_side`] of the roll.
 #[inline(always)]
 pub fn body_axes_on_side<S: Scalar>(one_vr: &[S; 3], side: &[S; 3], alpha: S) -> ([S; 3], [S; 3]) {
-    let (sa, ca) = (alpha.sin(), alpha.cos());
+    let (sa, ca) = alpha.sin_cos();
     let b = v3::add(&v3::scale(one_vr, ca), &v3::scale(side, sa));
     let n = v3::sub(&v3::scale(side, ca), &v3::scale(one_vr, sa));
     (b, n)
@@ -463,8 +463,9 @@ pub fn costate_rate<S: Scalar>(
     u: &Control<S>,
     f: &Forces<S>,
 ) -> S {
-    let q_side = q.e1 * u.roll.cos() + q.e2 * u.roll.sin();
-    let (sa, ca) = (u.alpha.sin(), u.alpha.cos());
+    let (sr, cr) = u.roll.sin_cos();
+    let q_side = q.e1 * cr + q.e2 * sr;
+    let (sa, ca) = u.alpha.sin_cos();
     let q_b = q.along * ca + q_side * sa;
     let q_n = q_side * ca - q.along * sa;
     let qs_w = qbar * reference_area_ft2 * inv_w;

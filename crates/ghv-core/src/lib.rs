@@ -23,6 +23,7 @@ pub mod cpu;
 pub mod dynamics;
 pub mod error;
 pub mod frames;
+pub mod memo;
 pub mod ocp;
 pub mod units;
 pub mod vehicle;

@@ -264,7 +264,7 @@ impl WindTable {
         Error::in_range("wind_scale", scale, 0.0, 100.0)?;
         Error::in_range("wind_direction_deg", turn_deg, -3600.0, 3600.0)?;
         let t = turn_deg * (core::f64::consts::PI / 180.0);
-        let (s, c) = (libm::sin(t), libm::cos(t));
+        let (s, c) = libm::sincos(t);
         for i in 0..self.len {
             let (e, n) = (self.east_ft_s[i], self.north_ft_s[i]);
             // North = |w| cos(psi), east = |w| sin(psi); psi -> psi + t.

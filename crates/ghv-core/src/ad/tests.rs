@@ -50,3 +50,24 @@ fn chain_equals_direct_evaluation() {
         }
     }
 }
+
+#[test]
+fn sin_cos_is_sin_and_cos() {
+    // One argument reduction gives what the two functions give, bit for bit, over plain
+    // numbers, jets and duals (small, moderate and reduced arguments, both signs).
+    for i in -2000..=2000 {
+        let x = i as f64 * 0.0137 + if i % 3 == 0 { 1e-9 } else { 0.0 };
+        let (s, c) = Scalar::sin_cos(x);
+        assert_eq!(
+            (s.to_bits(), c.to_bits()),
+            (libm::sin(x).to_bits(), libm::cos(x).to_bits()),
+            "{x}"
+        );
+        let j = Jet::<2>::variable(x, 0) * 1.5 + Jet::<2>::variable(0.3, 1);
+        let (js, jc) = Scalar::sin_cos(j);
+        assert_eq!((js, jc), (Jet::sin(&j), Jet::cos(&j)), "{x}");
+        let d = Dual::<3>::variable(x, 1) * 2.0;
+        let (ds, dc) = Scalar::sin_cos(d);
+        assert_eq!((ds, dc), (Scalar::sin(d), Scalar::cos(d)), "{x}");
+    }
+}

@@ -4,7 +4,11 @@
 use super::control::{local_control, optimal_control, ControlSolution};
 use super::grid::Grid;
 use super::{rhs_at, right_bc, split, Ascent, ControlSearch, Node, NY};
+use crate::atmosphere::{Atmosphere, AtmosphereSample};
 use crate::bvp::{BvpProblem, BvpSettings};
+use crate::dynamics::Models;
+use crate::memo::LastSample;
+use crate::wind::{Wind, WindSample};
 use crate::Error;
 use nalgebra::SMatrix;
 
@@ -23,8 +27,18 @@ pub struct AscentProblem<'a, 'c> {
 
 impl AscentProblem<'_, '_> {
     fn control_at(&mut self, k: usize, y: &[f64; NY]) -> Result<ControlSolution, Error> {
+        let a = self.ascent;
+        self.control_on(&a, k, y)
+    }
+
+    /// [`Self::control_at`] on `a` (the problem's ascent with its models memoized).
+    fn control_on(
+        &mut self,
+        a: &Ascent<'_>,
+        k: usize,
+        y: &[f64; NY],
+    ) -> Result<ControlSolution, Error> {
         let (x, p) = split(y);
-        let a = &self.ascent;
         let reference = self.reference.get(k).copied().unwrap_or_default();
         let sol = match a.settings.control_search {
             ControlSearch::Global => {
@@ -43,6 +57,7 @@ impl AscentProblem<'_, '_> {
     /// The right-hand side and its Jacobian at `y` with the optimal control `sol` there.
     fn jacobian_with(
         &self,
+        a: &Ascent<'_>,
         t: f64,
         y: &[f64; NY],
         sol: &ControlSolution,
@@ -51,7 +66,7 @@ impl AscentProblem<'_, '_> {
     ) -> Result<(), Error> {
         let mut out = [0.0; NY];
         let mut jac = [[0.0; NY]; NY];
-        rhs_at(&self.ascent, y, sol, &mut out, Some(&mut jac))?;
+        rhs_at(a, y, sol, &mut out, Some(&mut jac))?;
         *f = Node::from_column_slice(&out);
         for r in 0..NY {
             for c in 0..NY {
@@ -68,6 +83,35 @@ impl AscentProblem<'_, '_> {
     }
 }
 
+type AtmosphereMemo<'a> = LastSample<'a, dyn Atmosphere + 'a, AtmosphereSample>;
+type WindMemo<'a> = LastSample<'a, dyn Wind + 'a, WindSample>;
+
+/// Memos of the ascent's atmosphere and wind for one point: the control search and the
+/// right-hand side sample them at the same altitude.
+fn memos<'a>(a: &Ascent<'a>) -> (AtmosphereMemo<'a>, WindMemo<'a>) {
+    (
+        LastSample::new(a.models.atmosphere),
+        LastSample::new(a.models.wind),
+    )
+}
+
+/// `a` with its atmosphere and wind read through `atm` and `wind`.
+fn with_memos<'m, 'a: 'm>(
+    a: &Ascent<'a>,
+    atm: &'m AtmosphereMemo<'a>,
+    wind: &'m WindMemo<'a>,
+) -> Ascent<'m> {
+    Ascent {
+        models: Models {
+            atmosphere: atm,
+            wind,
+            aero: a.models.aero,
+            engine: a.models.engine,
+        },
+        ..*a
+    }
+}
+
 fn arr(y: &Node) -> [f64; NY] {
     core::array::from_fn(|i| y[i])
 }
@@ -79,9 +123,11 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
 
     fn rhs(&mut self, k: usize, t: f64, y: &Node, f: &mut Node) -> Result<(), Error> {
         let ya = arr(y);
-        let sol = self.control_at(k, &ya)?;
+        let (atm, wind) = memos(&self.ascent);
+        let a = with_memos(&self.ascent, &atm, &wind);
+        let sol = self.control_on(&a, k, &ya)?;
         let mut out = [0.0; NY];
-        rhs_at(&self.ascent, &ya, &sol, &mut out, None)?;
+        rhs_at(&a, &ya, &sol, &mut out, None)?;
         *f = Node::from_column_slice(&out);
         // On a graded grid the BVP's variable is sigma with tau = g(sigma): dy/dsigma =
         // g'(sigma) dy/dtau (`grid.rs`; the uniform grid multiplies by nothing).
@@ -100,8 +146,10 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         j: &mut SMatrix<f64, NY, NY>,
     ) -> Result<(), Error> {
         let ya = arr(y);
-        let sol = self.control_at(k, &ya)?;
-        self.jacobian_with(t, &ya, &sol, f, j)
+        let (atm, wind) = memos(&self.ascent);
+        let a = with_memos(&self.ascent, &atm, &wind);
+        let sol = self.control_on(&a, k, &ya)?;
+        self.jacobian_with(&a, t, &ya, &sol, f, j)
     }
 
     fn rhs_jacobian_at_last_rhs(
@@ -115,7 +163,7 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         // The last `rhs` call at this point left its control in `controls[k]`: the control
         // search (a deterministic function of the point and the fixed reference) is not redone.
         match self.controls.get(k).copied() {
-            Some(sol) => self.jacobian_with(t, &arr(y), &sol, f, j),
+            Some(sol) => self.jacobian_with(&self.ascent, t, &arr(y), &sol, f, j),
             None => self.rhs_jacobian(k, t, y, f, j),
         }
     }

@@ -251,7 +251,7 @@ pub fn axial_normal_jet<const N: usize>(
 /// with identical values: every operation is the same IEEE operation in both; no `/` between
 /// two scalars is used, only `recip`).
 pub(crate) fn axial_normal_generic<S: Scalar>(cl: S, cd: S, alpha: S) -> (S, S) {
-    let (s, c) = (alpha.sin(), alpha.cos());
+    let (s, c) = alpha.sin_cos();
     // Eq. (5.5) and Eq. (5.6) (corrected).
     (cd * c - cl * s, cl * c + cd * s)
 }
