@@ -1,9 +1,10 @@
 //! Whether the hot loops run their AVX2 copies.
 //!
 //! The functions that carry a Newton iteration's arithmetic (the block factorization and
-//! substitution, the Jacobian's jets in `point_derivs`, the residual's duals in `rhs_at`) are
-//! compiled twice on x86-64: for the baseline target (SSE2) and with AVX2 enabled, and the AVX2
-//! copy runs when the CPU has it. The two copies perform the same IEEE operations in the same
+//! substitution, the Jacobian's jets in `point_derivs`, the local control search) are compiled
+//! twice on x86-64: for the baseline target (SSE2) and with AVX2 enabled, and the AVX2 copy runs
+//! when the CPU has it. The residual's duals (`rhs_at`) have no copy: there the AVX2 one was
+//! slower (session 13: 1.4x a re-plan's median). The two copies perform the same IEEE operations in the same
 //! order: their vectorized loops are element-wise, and Rust never fuses `a * b + c` into an FMA,
 //! so the numbers are bit-identical (test `avx2_copies_are_bit_identical`); only the vector width
 //! differs. Without `std` (no run-time detection) and off x86-64 the baseline copy runs.

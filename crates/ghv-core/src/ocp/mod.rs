@@ -364,23 +364,27 @@ pub fn split(y: &[f64]) -> ([f64; 7], [f64; 7]) {
     )
 }
 
-crate::cpu::avx2_copy! {
-    /// Right-hand side of the scaled BVP, dy/dtau = tf * (f, -dH/dx, 0...), at a point with the
-    /// optimal control `sol`; with `jac` the full 19x19 Jacobian too (row-major).
-    ///
-    /// x' = f, Eq. (6.2); P' = -dH/dx, Eq. (4.5), Eq. (4.6), Eq. (4.7) and Eq. (6.3), with dH/dx by
-    /// automatic differentiation at fixed control: this replaces the hand expansions Eq. (4.13),
-    /// Eq. (4.14) and Eq. (4.15).
-    pub fn rhs_at[](
-        a: &Ascent<'_>,
-        y: &[f64; NY],
-        sol: &ControlSolution,
-        out: &mut [f64; NY],
-        jac: Option<&mut [[f64; NY]; NY]>,
-    ) -> Result<(), Error> = rhs_at_body[]
+/// Right-hand side of the scaled BVP, dy/dtau = tf * (f, -dH/dx, 0...), at a point with the
+/// optimal control `sol`; with `jac` the full 19x19 Jacobian too (row-major).
+///
+/// x' = f, Eq. (6.2); P' = -dH/dx, Eq. (4.5), Eq. (4.6), Eq. (4.7) and Eq. (6.3), with dH/dx by
+/// automatic differentiation at fixed control: this replaces the hand expansions Eq. (4.13),
+/// Eq. (4.14) and Eq. (4.15).
+///
+/// No AVX2 copy (`cpu`): the residual's duals ran 1.4x slower in one (session 13: a re-plan's
+/// median 0.56 -> 0.41 ms without it, every number the same); the Jacobian's jets are in
+/// [`point_derivs`], which has one.
+pub fn rhs_at(
+    a: &Ascent<'_>,
+    y: &[f64; NY],
+    sol: &ControlSolution,
+    out: &mut [f64; NY],
+    jac: Option<&mut [[f64; NY]; NY]>,
+) -> Result<(), Error> {
+    rhs_at_body(a, y, sol, out, jac)
 }
 
-/// [`rhs_at`]'s body (inlined into both of its copies).
+/// [`rhs_at`]'s body.
 #[inline(always)]
 fn rhs_at_body(
     a: &Ascent<'_>,
