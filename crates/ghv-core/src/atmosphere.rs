@@ -63,7 +63,8 @@ const LAYER_T: [f64; N_LAYERS + 1] = [
 ];
 /// Layer base pressures Pb (Pa): 101,325 Pa and the hydrostatic equation through the layers above,
 /// evaluated in 40-digit arithmetic from the constants (the test `base_pressures_follow_from_constants`
-/// recomputes them).
+/// recomputes them). The samples read their logs, [`LAYER_LN_P`].
+#[cfg_attr(not(test), allow(dead_code))]
 const LAYER_P: [f64; N_LAYERS + 1] = [
     101_325.0,
     22_632.063_973_462_93,
@@ -73,6 +74,18 @@ const LAYER_P: [f64; N_LAYERS + 1] = [
     66.938_873_118_687_27,
     3.956_420_428_040_728_7,
     0.373_383_589_976_215_8,
+];
+/// ln of [`LAYER_P`] (libm's log of each, to the last bit: a test checks), so a sample takes
+/// one log fewer.
+const LAYER_LN_P: [f64; N_LAYERS + 1] = [
+    11.52608845149651,
+    10.027122939659227,
+    8.60792722017253,
+    6.7662132406443645,
+    4.708685750764905,
+    4.203779861442011,
+    1.3753396841602625,
+    -0.9851489964133073,
 ];
 /// Geopotential scale s (m') over which the temperature gradient decays above 84.852 km.
 const EXTRAP_SCALE_M: f64 = 2_000.0;
@@ -203,8 +216,8 @@ fn temperature_and_log_pressure(h: f64) -> ([f64; 3], f64) {
         let x = h - LAYER_H[N_LAYERS];
         let e = libm::exp(-x / s);
         let t = t_inf - l * s * e;
-        let ln_p = libm::log(LAYER_P[N_LAYERS])
-            - K_HYDRO * (x / t_inf + (s / t_inf) * libm::log(t / t_top));
+        let ln_p =
+            LAYER_LN_P[N_LAYERS] - K_HYDRO * (x / t_inf + (s / t_inf) * libm::log(t / t_top));
         return ([t, l * e, -l * e / s], ln_p);
     }
     // Layer b with LAYER_H[b] <= h (layer 0 also covers -5 km <= z < 0).
@@ -212,12 +225,12 @@ fn temperature_and_log_pressure(h: f64) -> ([f64; 3], f64) {
     while b + 1 < N_LAYERS && h >= LAYER_H[b + 1] {
         b += 1;
     }
-    let (hb, tb, lb, pb) = (LAYER_H[b], LAYER_T[b], LAYER_L[b], LAYER_P[b]);
+    let (hb, tb, lb, ln_pb) = (LAYER_H[b], LAYER_T[b], LAYER_L[b], LAYER_LN_P[b]);
     let t = tb + lb * (h - hb);
     let ln_p = if lb == 0.0 {
-        libm::log(pb) - K_HYDRO * (h - hb) / tb
+        ln_pb - K_HYDRO * (h - hb) / tb
     } else {
-        libm::log(pb) - (K_HYDRO / lb) * libm::log(t / tb)
+        ln_pb - (K_HYDRO / lb) * libm::log(t / tb)
     };
     ([t, lb, 0.0], ln_p)
 }

@@ -402,3 +402,15 @@ fn rounded_corners_are_c1_and_close_to_the_standard() {
         assert!(atm.sample(100_000.0).is_err(), "{bad}");
     }
 }
+
+#[test]
+fn layer_log_pressures_are_the_logs_of_the_layer_pressures() {
+    // The table of ln(p_b) is libm's log of each base pressure, to the last bit.
+    for b in 0..LAYER_P.len() {
+        assert_eq!(
+            LAYER_LN_P[b].to_bits(),
+            libm::log(LAYER_P[b]).to_bits(),
+            "layer {b}"
+        );
+    }
+}
