@@ -305,6 +305,16 @@ fn factor_body<const N: usize>(
             }
         }
         w.store(st, nl);
+        // The pivot rows' U and R parts as whole N x N blocks: bottom pivot rows (`bl`, `br`
+        // rows 0..N-nl) copied under the top ones, into rows nl..N of `tl` and `tr`, which no
+        // window reads (a window's top rows are rows 0..nl), so the back substitution runs
+        // over fixed-size blocks.
+        for c in 0..N {
+            for r in nl..N {
+                st.tl[(r, c)] = st.bl[(r - nl, c)];
+                st.tr[(r, c)] = st.br[(r - nl, c)];
+            }
+        }
         // Window rows N..nl+N (= bottom rows N-nl..N) now have zeros in node k's columns; their
         // node-(k+1) columns are the top rows of the next window.
         let left_over = stages[k].br;
@@ -447,33 +457,19 @@ fn solve_body<const N: usize>(stages: &mut [Stage<N>], last: &mut Last<N>, nl: u
         let st = &mut stages[k];
         let mut rhs = st.c;
         // R_k dy_{k+1}, row sums accumulated over c in order (as a row-by-row dot product),
-        // column by column over contiguous storage. Pivot rows 0..nl are `tr`'s top rows, the
-        // rest `br`'s first N - nl rows.
+        // column by column over contiguous storage (R_k is `tr`, rows nl..N copied in by the
+        // factorization).
         let mut s = [0.0_f64; N];
         for (c, &nc) in next.iter().enumerate() {
-            let (ct, cb) = (&col(&st.tr, c)[..nl], &col(&st.br, c)[..N - nl]);
-            let (s_top, s_bottom) = s.split_at_mut(nl);
-            for (sr, &a) in s_top.iter_mut().zip(ct) {
-                *sr += a * nc;
-            }
-            for (sr, &a) in s_bottom.iter_mut().zip(cb) {
+            for (sr, &a) in s.iter_mut().zip(col(&st.tr, c)) {
                 *sr += a * nc;
             }
         }
         for r in 0..N {
             rhs[r] -= s[r];
         }
-        // U_k's rows nl..N are `bl`'s rows 0..N-nl, its rows 0..nl `tl`'s: each block's rows
-        // solved bottom up in one loop (no per-row choice of block).
-        for j in (nl..N).rev() {
-            let row = j - nl;
-            let mut s = rhs[j];
-            for c in j + 1..N {
-                s -= st.bl[(row, c)] * rhs[c];
-            }
-            rhs[j] = s / st.bl[(row, j)];
-        }
-        for j in (0..nl).rev() {
+        // U_k is `tl`'s upper triangle (rows nl..N copied in by the factorization).
+        for j in (0..N).rev() {
             let mut s = rhs[j];
             for c in j + 1..N {
                 s -= st.tl[(j, c)] * rhs[c];
