@@ -319,7 +319,11 @@ fn factor_body<const N: usize>(
         // node-(k+1) columns are the top rows of the next window.
         let left_over = stages[k].br;
         let dst: &mut SMatrix<f64, N, N> = if k + 1 < m {
-            stages[k + 1].tr = zm();
+            // The next window's top rows have nothing in node k+2's columns (rows 0..nl of
+            // `tr`; the window reads no others).
+            for c in 0..N {
+                col_mut(&mut stages[k + 1].tr, c)[..nl].fill(0.0);
+            }
             &mut stages[k + 1].tl
         } else {
             &mut last.m

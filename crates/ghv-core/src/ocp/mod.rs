@@ -424,7 +424,14 @@ fn rhs_at_body(
         Some(j) => {
             let d = point_derivs(a, &x, &p, &u)?;
             let us = control_sensitivity(&d, sol);
-            *j = [[0.0; NY]; NY];
+            // Every entry is written: rows 0..14 below (columns 0..14 and I_TF; the others
+            // zeroed here), rows 14.. (tf and the multipliers are constants) zero.
+            for row in j[..14].iter_mut() {
+                row[14..].fill(0.0);
+            }
+            for row in j[14..].iter_mut() {
+                row.fill(0.0);
+            }
             for i in 0..7 {
                 out[i] = tf * d.f[i];
                 out[7 + i] = -tf * d.hx[i];
