@@ -86,6 +86,16 @@ pub const RTI_ACCEPT_RESIDUAL: f64 = 1e-3;
 /// ...and at most this fraction of the moved plan's `max |E|` (the step contracts).
 pub const RTI_CONTRACTION: f64 = 0.5;
 
+/// The re-plans' control search takes a concave Newton step in alpha shorter than this on its
+/// quadratic model, without a line search and without evaluating H again
+/// (`ControlSearchSettings::newton_take`, 1e-7 by default, where H changes by less than its
+/// rounding). A re-plan's search starts from the last plan's control, within this of the
+/// optimum at most midpoints; the step's error is of the order of its square (test
+/// `short_newton_steps_on_the_model_land_on_the_optimum`: at most 2e-9 rad from starts 1e-5
+/// off). Measured: 8.7 % fewer instructions per re-plan (nominal windy loop), the 13 closed-loop
+/// cases of the README within 0.05 lb.
+pub const REPLAN_NEWTON_TAKE: f64 = 1e-5;
+
 /// Step halvings of the real-time step on the last cycle's factorization. One: a stale step
 /// whose full length raises `||E||^2` often contracts at half length (over the 13 closed-loop
 /// cases of the README it turns 6-17 of the CL0 and density x1.1 runs' refused stale steps into
@@ -1029,6 +1039,7 @@ impl Guidance {
         let mut settings = self.settings;
         settings.free_final_time = free;
         settings.control_search = search;
+        settings.search.newton_take = settings.search.newton_take.max(REPLAN_NEWTON_TAKE);
         if search == ControlSearch::Global {
             settings.mix_eps = settings.mix_eps.max(RETRY_MIX_EPS);
         }

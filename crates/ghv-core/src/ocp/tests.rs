@@ -1152,3 +1152,52 @@ fn avx2_copies_are_bit_identical() {
         assert_eq!(format!("{d0:?}"), format!("{d1:?}"), "case {case}");
     }
 }
+
+/// A concave Newton step in alpha shorter than `newton_take` is the search's last, taken on
+/// its quadratic model without a line search. Its error is of the order of the step squared:
+/// from starts 1e-7 to 1e-5 rad off the optimum (the re-plans' regime; the guidance takes
+/// `newton_take` = 1e-5 there), the search with `newton_take` = 1e-5 ends within 2e-9 rad of
+/// the exact search's alpha (which line-searches every step above 1e-7), over random points
+/// of the ascent with interior, concave maxima.
+#[test]
+fn short_newton_steps_on_the_model_land_on_the_optimum() {
+    use super::control::local_control;
+    let mut fx = Fixture::new();
+    let mut uniform = lcg(0x7A1E);
+    let (mut worst, mut worst_ratio, mut n) = (0.0_f64, 0.0_f64, 0);
+    for case in 0..4000 {
+        let (env, x, p, exact) = random_point(&mut fx, &mut uniform, case);
+        let models = fx.models();
+        let Ok(opt) = optimal_control(&models, &env, &exact, &x, &p, 0.0) else {
+            continue;
+        };
+        if opt.bound != 0 || opt.roll_bound != 0 || !(opt.h_aa < 0.0) || opt.mix > 0.0 {
+            continue;
+        }
+        let mut fast = exact;
+        fast.search.newton_take = 1e-5;
+        for d in [-1e-5, -3e-6, -1e-6, -1e-7, 1e-7, 1e-6, 3e-6, 1e-5] {
+            let start = ControlSolution {
+                alpha: opt.alpha + d,
+                ..opt
+            };
+            let a = local_control(&models, &env, &exact, &x, &p, &start).unwrap();
+            let b = local_control(&models, &env, &fast, &x, &p, &start).unwrap();
+            if a.bound != 0 || b.bound != 0 {
+                continue;
+            }
+            // Alpha and (where the roll is regularized, searched jointly) the roll.
+            let e = (a.alpha - b.alpha).abs().max((a.roll - b.roll).abs());
+            worst = worst.max(e);
+            worst_ratio = worst_ratio.max(e / (d * d));
+            n += 1;
+        }
+    }
+    std::println!(
+        "{n} searches: worst |alpha - exact| {worst:e} rad (roll too where searched), \
+         at most {worst_ratio:e} x the start's offset squared"
+    );
+    assert!(n > 500, "only {n} interior searches");
+    // 20 (1e-5)^2: the error model's constant (|H'''| / (2 |H''|), up to 18 here) with room.
+    assert!(worst <= 2e-9, "{worst:e}");
+}
