@@ -381,18 +381,6 @@ pub fn rhs_at(
     out: &mut [f64; NY],
     jac: Option<&mut [[f64; NY]; NY]>,
 ) -> Result<(), Error> {
-    rhs_at_body(a, y, sol, out, jac)
-}
-
-/// [`rhs_at`]'s body.
-#[inline(always)]
-fn rhs_at_body(
-    a: &Ascent<'_>,
-    y: &[f64; NY],
-    sol: &ControlSolution,
-    out: &mut [f64; NY],
-    jac: Option<&mut [[f64; NY]; NY]>,
-) -> Result<(), Error> {
     if sol.mix > 0.0 {
         return rhs_relaxed(a, y, sol, out, jac);
     }
