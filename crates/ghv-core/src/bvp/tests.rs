@@ -915,13 +915,8 @@ fn chord_iterations_reach_the_same_solution_with_fewer_jacobians() {
     );
 }
 
-#[test]
-fn reused_factorization_steps_a_nearby_problem() {
-    // Bratu lambda = 1 solved, then lambda = 1.05 from that solution: the first iteration on
-    // the kept factorization (no Jacobian sweep) contracts the residual, and the solve ends on
-    // the fresh-Jacobian solution; on another grid the kept factorization is not used.
-    let m = 200;
-    let mut ws = BvpWorkspace::<2, 400>::new_boxed();
+/// Bratu lambda = 1 solved on M = `m` from a sine guess (the workspace keeps its factorization).
+fn solved_bratu<const MM: usize>(ws: &mut BvpWorkspace<2, MM>, m: usize) -> Vec<V<2>> {
     let start = |t: f64| V::<2>::new(0.1 * (core::f64::consts::PI * t).sin(), 0.0);
     let mut y = guess(m, 0.0, 1.0, start);
     let base = ws
@@ -934,7 +929,18 @@ fn reused_factorization_steps_a_nearby_problem() {
         )
         .unwrap();
     assert!(base.converged(), "{base:?}");
-    let y_base = y.clone();
+    y
+}
+
+#[test]
+fn reused_factorization_steps_a_nearby_problem() {
+    // Bratu lambda = 1 solved, then lambda = 1.05 from that solution: the first iteration on
+    // the kept factorization (no Jacobian sweep) contracts the residual, and the solve ends on
+    // the fresh-Jacobian solution; on another grid the kept factorization is not used.
+    let m = 200;
+    let mut ws = BvpWorkspace::<2, 400>::new_boxed();
+    let y_base = solved_bratu(&mut ws, m);
+    let mut y = y_base.clone();
     let stale = BvpSettings {
         reuse_factorization: true,
         max_iterations: 1,
@@ -990,18 +996,7 @@ fn refused_stale_step_is_retried_fresh_in_its_iteration() {
     // kept, as without a monitor.
     let m = 100;
     let mut ws = BvpWorkspace::<2, 100>::new_boxed();
-    let start = |t: f64| V::<2>::new(0.1 * (core::f64::consts::PI * t).sin(), 0.0);
-    let mut y_base = guess(m, 0.0, 1.0, start);
-    let base = ws
-        .solve(
-            &mut Bratu { lambda: 1.0 },
-            0.0,
-            1.0,
-            &mut y_base,
-            &BvpSettings::default(),
-        )
-        .unwrap();
-    assert!(base.converged(), "{base:?}");
+    let y_base = solved_bratu(&mut ws, m);
     let one = |contraction: f64| BvpSettings {
         reuse_factorization: true,
         max_iterations: 1,
