@@ -593,9 +593,10 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         rep.residual = rmax;
         rep.record(rmax);
         self.backup(y);
-        let mut since_fresh = usize::MAX; // iterations since the last fresh Jacobian
-                                          // A factorization kept from an earlier solve on this grid (a stale Jacobian) serves the
-                                          // first iteration when asked for: the real-time iteration's step.
+        // Iterations since the last fresh Jacobian.
+        let mut since_fresh = usize::MAX;
+        // A factorization kept from an earlier solve on this grid (a stale Jacobian) serves the
+        // first iteration when asked for: the real-time iteration's step.
         let stale_first = settings.reuse_factorization && self.factored;
         // `y` was put back after a refused reused step without a sweep there: the problem's
         // per-interval caches are the refused trial's, so the fresh Jacobian sweep evaluates
