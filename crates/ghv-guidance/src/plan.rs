@@ -12,7 +12,7 @@ use ghv_core::ocp::{
     check_reachable, cold_start, default_bvp_settings, goal_eps_roll, optimal_control, solve_cold,
     split, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
     ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
-    Params, BANK_LIMIT_MIX_EPS, I_TF,
+    Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -709,10 +709,10 @@ impl Planner {
                 (c.newton_iterations, c.steps, c.last, "warm".to_string())
             }
             None => {
-                let (r, start) = self.cold_smoothed_first(&set, scales, &base, &goal, sc)?;
+                let (r, start, mix) = self.cold_smoothed_first(&set, scales, &base, &goal, sc)?;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
                 let mut start = start;
-                mix_eps = 0.0;
+                mix_eps = mix;
                 if limited {
                     match self.bank_limit(&set, &goal, scales, &base, max_roll) {
                         Ok(c) => {
@@ -1008,10 +1008,15 @@ impl Planner {
     }
 
     /// A cold solve on the smoothed models first ([`ModelSet::smoothed`]: C1 costate equations,
-    /// so no continuation step stalls at a layer boundary or a wind knot), then Newton on `set`'s
-    /// own models from that solution (the optimum moves by about a pound). Where either fails,
-    /// [`Planner::cold`] on `set` itself, as before (the iterations spent are counted). A set
-    /// that is already smooth is solved directly.
+    /// so no continuation step stalls at a layer boundary or a wind knot) with the switches
+    /// relaxed ([`COLD_MIX_EPS`]: where two maxima of H nearly tie, their smooth blend, so a
+    /// switch of the optimal control moves the residual continuously), then Newton on `set`'s own
+    /// models from that solution with the switches exact (the optimum moves by about a pound).
+    /// Where that last solve does not converge, the optimum has a relaxed arc (two maxima of H
+    /// tying along it): the exact models' solution with the switches relaxed is returned, and
+    /// the start says at how many midpoints. Where the first stage fails, [`Planner::cold`] on
+    /// `set` itself, as before (the iterations spent are counted). A set that is already smooth
+    /// is solved directly. Returns the report, the start string and the smoothing kept.
     fn cold_smoothed_first(
         &mut self,
         set: &ModelSet,
@@ -1019,18 +1024,25 @@ impl Planner {
         base: &OcpSettings,
         goal: &Params,
         sc: &Scenario,
-    ) -> Result<(ColdStartReport, String), PlanError> {
+    ) -> Result<(ColdStartReport, String, f64), PlanError> {
         let smooth = set.clone().smoothed();
         if smooth.atmosphere == set.atmosphere && smooth.wind == set.wind {
-            return self.cold(set, scales, base, goal, sc);
+            let (r, start) = self.cold(set, scales, base, goal, sc)?;
+            return Ok((r, start, 0.0));
         }
-        let spent = match self.cold(&smooth, scales, base, goal, sc) {
+        let relaxed = OcpSettings {
+            mix_eps: COLD_MIX_EPS,
+            ..*base
+        };
+        let spent = match self.cold(&smooth, scales, &relaxed, goal, sc) {
             Ok((mut r, start)) => {
-                let settings = OcpSettings {
+                let m = self.ws.m;
+                let stage: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
+                let exact = OcpSettings {
                     eps_roll: goal_eps_roll(goal),
                     ..*base
                 };
-                let a = goal.ascent(set.models(), scales, &settings)?;
+                let a = goal.ascent(set.models(), scales, &exact)?;
                 let polish = self.ws.solve(&a, &default_bvp_settings())?;
                 r.newton_iterations += polish.iterations;
                 if polish.converged() {
@@ -1038,6 +1050,31 @@ impl Planner {
                     return Ok((
                         r,
                         format!("{start} on the smoothed models, then the exact ones"),
+                        0.0,
+                    ));
+                }
+                // A relaxed arc: the exact models with the switches relaxed, from the stage's
+                // solution.
+                self.ws.nodes[..=m].copy_from_slice(&stage);
+                let mixed_settings = OcpSettings {
+                    mix_eps: COLD_MIX_EPS,
+                    ..exact
+                };
+                let a = goal.ascent(set.models(), scales, &mixed_settings)?;
+                let mixed = self.ws.solve(&a, &default_bvp_settings())?;
+                r.newton_iterations += mixed.iterations;
+                if mixed.converged() {
+                    r.last = mixed;
+                    let n = self.ws.controls[..m]
+                        .iter()
+                        .filter(|c| c.mix > 1e-6)
+                        .count();
+                    return Ok((
+                        r,
+                        format!(
+                            "{start} on the smoothed models, then the exact ones, switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})"
+                        ),
+                        COLD_MIX_EPS,
                     ));
                 }
                 r.newton_iterations
@@ -1052,7 +1089,7 @@ impl Planner {
             e
         })?;
         r.newton_iterations += spent;
-        Ok((r, start))
+        Ok((r, start, 0.0))
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
@@ -1080,8 +1117,8 @@ impl Planner {
         .with_log(|link: ColdStage, s: f64, r: &BvpReport| {
             if verbose {
                 eprintln!(
-                    "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                    r.status, r.iterations, r.residual
+                    "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e} halvings {} hist {}",
+                    r.status, r.iterations, r.residual, r.halvings, r.residual_history[..r.history_len].iter().map(|x| format!("{x:.0e}")).collect::<Vec<_>>().join(" ")
                 );
             }
         });

@@ -80,7 +80,7 @@ pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
 pub use sensitivity::{adjoint_integral, target_gradient};
 pub use settings::{
-    ControlSearch, ControlSearchSettings, Envelope, OcpSettings, BANK_LIMIT_MIX_EPS,
+    ControlSearch, ControlSearchSettings, Envelope, OcpSettings, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS,
 };
 pub use stored_seed::{
     cold_symmetry, load_seed, solve_cold, solve_cold_image, ColdPath, ColdSymmetry,

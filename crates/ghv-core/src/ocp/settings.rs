@@ -56,6 +56,13 @@ impl Envelope {
 /// final weight moves by 0.01 lb between 1e-4 and 5.6e-5.
 pub const BANK_LIMIT_MIX_EPS: f64 = 1e-4;
 
+/// The switch smoothing ([`OcpSettings::mix_eps`]) of a cold solve's first stage (the smoothed
+/// models; the exact models' solve from there has the switches exact, and keeps this smoothing
+/// only where that does not converge: an optimum with a relaxed arc). Where two maxima of H
+/// tie along the path a continuation step with exact switches meets a jump of the residual; the
+/// blend removes it (envelope draw 16: 1,360 -> 121 Newton iterations, the same optimum).
+pub const COLD_MIX_EPS: f64 = 1e-4;
+
 /// Settings of the optimal control problem (controls, regularization). The alpha bounds are the
 /// path constraints, Eq. (6.6), of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
