@@ -313,6 +313,7 @@ impl CycleOutcome {
             CycleOutcome::Bvp(BvpStatus::Converged) => "Converged",
             CycleOutcome::Bvp(BvpStatus::MaxIterations) => "MaxIterations",
             CycleOutcome::Bvp(BvpStatus::LineSearchStalled) => "LineSearchStalled",
+            CycleOutcome::Bvp(BvpStatus::Stalled) => "Stalled",
             CycleOutcome::Bvp(BvpStatus::SingularJacobian) => "SingularJacobian",
             CycleOutcome::Bvp(BvpStatus::NonFinite) => "NonFinite",
             CycleOutcome::Model(_) => "model error",

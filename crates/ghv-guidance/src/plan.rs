@@ -9,7 +9,7 @@ use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
-    check_reachable, cold_start, default_bvp_settings, goal_eps_roll, optimal_control, solve_cold,
+    check_reachable, cold_bvp_settings, cold_start, goal_eps_roll, optimal_control, solve_cold,
     split, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
     ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
     Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
@@ -595,6 +595,32 @@ struct Done {
     mix_eps: f64,
 }
 
+/// The layer-corner widths (m) a cold solve's exact polish steps through where it stalls
+/// ([`Planner::cold_smoothed_first`]); the solution is returned on the last.
+pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
+
+/// What [`Planner::cold_smoothed_first`] ended with.
+struct ColdOutcome {
+    report: ColdStartReport,
+    start: String,
+    /// The switch smoothing kept (0: exact switches).
+    mix_eps: f64,
+    /// The layer corners' rounding kept (m; 0: the models' own).
+    corner_m: f64,
+}
+
+impl ColdOutcome {
+    /// A solution of the problem as posed.
+    fn exact(report: ColdStartReport, start: String) -> Self {
+        Self {
+            report,
+            start,
+            mix_eps: 0.0,
+            corner_m: 0.0,
+        }
+    }
+}
+
 /// Owns the models and the workspace; reuse it for many solves.
 pub struct Planner {
     ws: Box<AscentWorkspace<CAP>>,
@@ -633,7 +659,7 @@ impl Planner {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
         // The scenario's `[model]` factors on the planner's models (the truth's path too).
-        let set = self.planning_models(sc)?;
+        let mut set = self.planning_models(sc)?;
         let base = OcpSettings::for_models(&set.models());
         // The bank limit: a warm start solves with it directly (its previous solution is
         // expected to have it); a cold solve finds the unconstrained optimum first and then
@@ -709,10 +735,15 @@ impl Planner {
                 (c.newton_iterations, c.steps, c.last, "warm".to_string())
             }
             None => {
-                let (r, start, mix) = self.cold_smoothed_first(&set, scales, &base, &goal, sc)?;
+                let out = self.cold_smoothed_first(&set, scales, &base, &goal, sc)?;
+                let r = out.report;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
-                let mut start = start;
-                mix_eps = mix;
+                let mut start = out.start;
+                mix_eps = out.mix_eps;
+                if out.corner_m > 0.0 {
+                    // The solution is one of these models' (see `cold_smoothed_first`).
+                    set.atmosphere.corner_smoothing_m = out.corner_m;
+                }
                 if limited {
                     match self.bank_limit(&set, &goal, scales, &base, max_roll) {
                         Ok(c) => {
@@ -1012,11 +1043,17 @@ impl Planner {
     /// relaxed ([`COLD_MIX_EPS`]: where two maxima of H nearly tie, their smooth blend, so a
     /// switch of the optimal control moves the residual continuously), then Newton on `set`'s own
     /// models from that solution with the switches exact (the optimum moves by about a pound).
-    /// Where that last solve does not converge, the optimum has a relaxed arc (two maxima of H
-    /// tying along it): the exact models' solution with the switches relaxed is returned, and
-    /// the start says at how many midpoints. Where the first stage fails, [`Planner::cold`] on
-    /// `set` itself, as before (the iterations spent are counted). A set that is already smooth
-    /// is solved directly. Returns the report, the start string and the smoothing kept.
+    /// Where that last solve does not converge:
+    /// - the switches relaxed on `set`'s models: an optimum with a relaxed arc (two maxima of H
+    ///   tying along it), returned with the smoothing;
+    /// - else `set`'s layer corners sharpened in steps ([`COLD_CORNER_LADDER_M`]), the solution
+    ///   returned on the last (1 m): a grid midpoint on a layer boundary, where the sharp
+    ///   corner's jump of the costate equations leaves the discrete problem without a root
+    ///   nearby (envelope draw 30: the sharp corner's other root, found by the chain in 2,475
+    ///   iterations, is 1.9 lb lighter; 100 / 10 / 1 m give 211,480.45 / .50 / .51 lb);
+    ///
+    /// and where the first stage fails, [`Planner::cold`] on `set` itself, as before (the
+    /// iterations spent are counted). A set that is already smooth is solved directly.
     fn cold_smoothed_first(
         &mut self,
         set: &ModelSet,
@@ -1024,11 +1061,11 @@ impl Planner {
         base: &OcpSettings,
         goal: &Params,
         sc: &Scenario,
-    ) -> Result<(ColdStartReport, String, f64), PlanError> {
+    ) -> Result<ColdOutcome, PlanError> {
         let smooth = set.clone().smoothed();
         if smooth.atmosphere == set.atmosphere && smooth.wind == set.wind {
-            let (r, start) = self.cold(set, scales, base, goal, sc)?;
-            return Ok((r, start, 0.0));
+            let (report, start) = self.cold(set, scales, base, goal, sc)?;
+            return Ok(ColdOutcome::exact(report, start));
         }
         let relaxed = OcpSettings {
             mix_eps: COLD_MIX_EPS,
@@ -1042,40 +1079,58 @@ impl Planner {
                     eps_roll: goal_eps_roll(goal),
                     ..*base
                 };
-                let a = goal.ascent(set.models(), scales, &exact)?;
-                let polish = self.ws.solve(&a, &default_bvp_settings())?;
+                let start = format!("{start} on the smoothed models, then the exact ones");
+                let polish = self.polish(set, goal, scales, &exact, "exact polish")?;
                 r.newton_iterations += polish.iterations;
                 if polish.converged() {
                     r.last = polish;
-                    return Ok((
-                        r,
-                        format!("{start} on the smoothed models, then the exact ones"),
-                        0.0,
-                    ));
+                    return Ok(ColdOutcome::exact(r, start));
                 }
-                // A relaxed arc: the exact models with the switches relaxed, from the stage's
-                // solution.
                 self.ws.nodes[..=m].copy_from_slice(&stage);
-                let mixed_settings = OcpSettings {
+                let mixed = OcpSettings {
                     mix_eps: COLD_MIX_EPS,
                     ..exact
                 };
-                let a = goal.ascent(set.models(), scales, &mixed_settings)?;
-                let mixed = self.ws.solve(&a, &default_bvp_settings())?;
-                r.newton_iterations += mixed.iterations;
-                if mixed.converged() {
-                    r.last = mixed;
+                let p = self.polish(set, goal, scales, &mixed, "relaxed polish")?;
+                r.newton_iterations += p.iterations;
+                if p.converged() {
+                    r.last = p;
                     let n = self.ws.controls[..m]
                         .iter()
                         .filter(|c| c.mix > 1e-6)
                         .count();
-                    return Ok((
-                        r,
-                        format!(
-                            "{start} on the smoothed models, then the exact ones, switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})"
+                    return Ok(ColdOutcome {
+                        report: r,
+                        start: format!(
+                            "{start}, switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})"
                         ),
-                        COLD_MIX_EPS,
-                    ));
+                        mix_eps: COLD_MIX_EPS,
+                        corner_m: 0.0,
+                    });
+                }
+                self.ws.nodes[..=m].copy_from_slice(&stage);
+                let mut sharpened = true;
+                for w in COLD_CORNER_LADDER_M {
+                    let mut cornered = set.clone();
+                    cornered.atmosphere.corner_smoothing_m = w;
+                    let p = self.polish(&cornered, goal, scales, &exact, "corners sharpened")?;
+                    r.newton_iterations += p.iterations;
+                    r.last = p;
+                    if !p.converged() {
+                        sharpened = false;
+                        break;
+                    }
+                }
+                if sharpened {
+                    let w = COLD_CORNER_LADDER_M[COLD_CORNER_LADDER_M.len() - 1];
+                    return Ok(ColdOutcome {
+                        report: r,
+                        start: format!(
+                            "{start} with the layer corners rounded within {w} m (a midpoint on a layer boundary)"
+                        ),
+                        mix_eps: 0.0,
+                        corner_m: w,
+                    });
                 }
                 r.newton_iterations
             }
@@ -1089,7 +1144,23 @@ impl Planner {
             e
         })?;
         r.newton_iterations += spent;
-        Ok((r, start, 0.0))
+        Ok(ColdOutcome::exact(r, start))
+    }
+
+    /// One Newton solve of `goal` on `set` with `settings` from the nodes in the workspace
+    /// ([`cold_bvp_settings`]), logged as `what`.
+    fn polish(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        settings: &OcpSettings,
+        what: &str,
+    ) -> Result<BvpReport, PlanError> {
+        let a = goal.ascent(set.models(), scales, settings)?;
+        let r = self.ws.solve(&a, &cold_bvp_settings())?;
+        self.log_solve(what, &r);
+        Ok(r)
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
@@ -1116,10 +1187,7 @@ impl Planner {
         }
         .with_log(|link: ColdStage, s: f64, r: &BvpReport| {
             if verbose {
-                eprintln!(
-                    "  {link:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e} halvings {} hist {}",
-                    r.status, r.iterations, r.residual, r.halvings, r.residual_history[..r.history_len].iter().map(|x| format!("{x:.0e}")).collect::<Vec<_>>().join(" ")
-                );
+                eprintln!("  {link:>20} s = {s:.5}: {}", solve_line(r));
             }
         });
         // The stored solution is loaded onto this grid (`AscentWorkspace::load`).
@@ -1446,6 +1514,32 @@ pub fn regenerate_seed_source() -> Result<String, PlanError> {
     Ok(out)
 }
 
+/// One Newton solve in a verbose log: status, iterations, halvings, `max |E|` at the start and
+/// after each iteration.
+fn solve_line(r: &BvpReport) -> String {
+    let hist: Vec<String> = r.residual_history[..r.history_len]
+        .iter()
+        .map(|x| format!("{x:.0e}"))
+        .collect();
+    format!(
+        "{:?}, {} iterations, {} halvings, max|E| {:.2e} ({})",
+        r.status,
+        r.iterations,
+        r.halvings,
+        r.residual,
+        hist.join(" ")
+    )
+}
+
+impl Planner {
+    /// A verbose log line of one Newton solve outside a continuation.
+    fn log_solve(&self, what: &str, r: &BvpReport) {
+        if self.verbose {
+            eprintln!("  {what:>20}: {}", solve_line(r));
+        }
+    }
+}
+
 /// The verbose log of one continuation step (`label` names the continuation).
 fn step_log(
     verbose: bool,
@@ -1453,10 +1547,7 @@ fn step_log(
 ) -> impl FnMut(f64, &ghv_core::bvp::BvpReport, &[ghv_core::ocp::Node]) {
     move |s, r, _| {
         if verbose {
-            eprintln!(
-                "  {label:>20} s = {s:.5}: {:?}, {} iterations, max|E| {:.2e}",
-                r.status, r.iterations, r.residual
-            );
+            eprintln!("  {label:>20} s = {s:.5}: {}", solve_line(r));
         }
     }
 }

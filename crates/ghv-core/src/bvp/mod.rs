@@ -249,7 +249,16 @@ pub struct BvpSettings<const N: usize> {
     /// ...and at most this times `max |E|` before it (the real-time iteration's convergence
     /// monitor); otherwise the solver goes back and takes a fresh Jacobian in the same iteration.
     pub stale_contraction: f64,
+    /// Give up (`Stalled`) when `max |E|` after an iteration is above `stall_factor` times
+    /// its value `stall_window` iterations before (0: never; at most [`STALL_WINDOW_MAX`]). A
+    /// continuation step that creeps is better halved than finished.
+    pub stall_window: usize,
+    /// See `stall_window`; in (0, 1].
+    pub stall_factor: f64,
 }
+
+/// Largest [`BvpSettings::stall_window`].
+pub const STALL_WINDOW_MAX: usize = 8;
 
 impl<const N: usize> Default for BvpSettings<N> {
     fn default() -> Self {
@@ -265,6 +274,8 @@ impl<const N: usize> Default for BvpSettings<N> {
             stale_max_halvings: 60,
             stale_max_residual: f64::INFINITY,
             stale_contraction: f64::INFINITY,
+            stall_window: 0,
+            stall_factor: 1.0,
         }
     }
 }
@@ -289,6 +300,15 @@ impl<const N: usize> BvpSettings<N> {
             });
         }
         Error::in_range("tol_residual", self.tol_residual, f64::MIN_POSITIVE, 1e300)?;
+        if self.stall_window > STALL_WINDOW_MAX {
+            return Err(Error::OutOfRange {
+                what: "stall_window",
+                value: self.stall_window as f64,
+                min: 0.0,
+                max: STALL_WINDOW_MAX as f64,
+            });
+        }
+        Error::in_range("stall_factor", self.stall_factor, f64::MIN_POSITIVE, 1.0)?;
         Error::in_range("tol_step", self.tol_step, 0.0, 1e300)?;
         for (what, v) in [
             ("stale_max_residual", self.stale_max_residual),
@@ -330,6 +350,10 @@ pub enum BvpStatus {
     /// No step `sigma = 2^-i`, `i <= max_halvings`, decreased `||E||^2` (Eq. (6.25)); the nodes
     /// hold the last accepted iterate.
     LineSearchStalled,
+    /// `max |E|` fell by less than [`BvpSettings::stall_factor`] over the last
+    /// [`BvpSettings::stall_window`] iterations (damped steps creeping, not converging); the
+    /// nodes hold the last accepted iterate.
+    Stalled,
     /// The Jacobian is singular (a pivot vanished relative to its column); the nodes hold the last iterate.
     SingularJacobian,
     /// A NaN or infinity (or a problem error) in the residual, the Jacobian or the step; the nodes hold the last finite iterate.

@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::block::{self, FactorError, Last, Stage};
-use super::{BvpProblem, BvpReport, BvpSettings, BvpStatus};
+use super::{BvpProblem, BvpReport, BvpSettings, BvpStatus, STALL_WINDOW_MAX};
 use crate::Error;
 
 const PHASE_EMPTY: u8 = 0;
@@ -602,6 +602,11 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         // per-interval caches are the refused trial's, so the fresh Jacobian sweep evaluates
         // from scratch (and gives the residual the restore sweep would have).
         let mut restored = false;
+        // max |E| after the last accepted iterations (a ring; entry 0 the initial guess's),
+        // for the stall test.
+        let mut past = [0.0_f64; STALL_WINDOW_MAX + 1];
+        past[0] = rmax;
+        let mut accepted_count = 0_usize;
         let mut it = 0;
         while it < settings.max_iterations {
             rep.iterations = it + 1;
@@ -727,6 +732,17 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
                         return Ok(rep);
                     }
                     self.backup(y);
+                    accepted_count += 1;
+                    let w = settings.stall_window;
+                    let ring = STALL_WINDOW_MAX + 1;
+                    if w > 0
+                        && accepted_count >= w
+                        && rm > settings.stall_factor * past[(accepted_count - w) % ring]
+                    {
+                        rep.status = BvpStatus::Stalled;
+                        return Ok(rep);
+                    }
+                    past[accepted_count % ring] = rm;
                 }
                 None if reuse && !small => {
                     // The stale Jacobian's step failed: back to the accepted iterate, fresh

@@ -1,7 +1,7 @@
 //! The continuation driver: follows a path of ascent problems from a solved one to the goal
 //! with adaptive steps and a secant predictor.
 
-use super::problem::default_bvp_settings;
+use super::problem::cold_bvp_settings;
 use super::workspace::AscentWorkspace;
 use super::{Ascent, ControlSearch, Node, NY};
 use crate::bvp::{BvpReport, BvpSettings, BvpStatus};
@@ -110,7 +110,7 @@ impl Default for ContinuationSettings {
             max_newton_iterations: usize::MAX,
             newton: BvpSettings {
                 max_iterations: 15,
-                ..default_bvp_settings()
+                ..cold_bvp_settings()
             },
         }
     }

@@ -76,7 +76,7 @@ pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
 pub use feasibility::{check_reachable, FeasibilitySettings, Infeasibility, Reachability};
 pub use grid::{GradedGrid, Grid};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
-pub use problem::{default_bvp_settings, warm_bvp_settings, AscentProblem};
+pub use problem::{cold_bvp_settings, default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};
 pub use sensitivity::{adjoint_integral, target_gradient};
 pub use settings::{

@@ -210,6 +210,19 @@ pub fn default_bvp_settings() -> BvpSettings<NY> {
     }
 }
 
+/// Newton settings of a cold solve's continuation steps and polishes: [`default_bvp_settings`]
+/// that give up once three iterations have not lowered `max |E|` by 10 % (a step creeping
+/// through damped iterations rarely converges; the continuation halves it instead). Over the
+/// 40 envelope draws of the issue-11 test this cuts the Newton iterations of the cold solves
+/// (median 95 -> 77, sum 8,250 -> 7,301) and reaches the same optima.
+pub fn cold_bvp_settings() -> BvpSettings<NY> {
+    BvpSettings {
+        stall_window: 3,
+        stall_factor: 0.9,
+        ..default_bvp_settings()
+    }
+}
+
 /// Newton settings for warm re-solves (guidance re-plans): chord iterations reuse the first
 /// Jacobian's factorization while the residual keeps falling.
 pub fn warm_bvp_settings() -> BvpSettings<NY> {
