@@ -16,10 +16,10 @@ use crate::models::ModelSet;
 use crate::plan::{scenario_params, PlanError};
 use crate::Scenario;
 use ghv_core::ocp::atlas::{
-    continue_from_entry, nearest_entries, AtlasEntry, AtlasMap, AtlasReach, ATLAS_INTERVALS,
-    ATLAS_WEIGHT_LB,
+    build_continuation_settings, continue_from_entry, nearest_entries, AtlasEntry, AtlasMap,
+    AtlasReach, ATLAS_INTERVALS, ATLAS_WEIGHT_LB,
 };
-use ghv_core::ocp::{AscentWorkspace, ColdProblem, ColdStage, Params, NY};
+use ghv_core::ocp::{AscentWorkspace, ColdProblem, ColdStage, NoLog, Params, NY};
 use ghv_core::units::Scales;
 
 /// Seed of the build's draws (the envelope test draws with its own).
@@ -118,11 +118,7 @@ impl Builder {
         from: Option<usize>,
         to: &Params,
     ) -> Result<(bool, usize), PlanError> {
-        let models = self.set.models();
-        let mut pb = ColdProblem {
-            m_max: ATLAS_INTERVALS,
-            ..ColdProblem::new(models, Scales::new(ATLAS_WEIGHT_LB), *to, ATLAS_INTERVALS)
-        };
+        let mut pb = build_problem(self.set.models(), to);
         let view = from.map(|k| entries[k].view());
         let from_params = view
             .as_ref()
@@ -242,6 +238,21 @@ pub fn build_atlas(
     Ok(entries)
 }
 
+/// The cold problem of one continuation of the build (and of its re-derivation) towards `to`:
+/// on [`ATLAS_INTERVALS`] intervals, with [`build_continuation_settings`] (the settings the
+/// shipped entries were reached with).
+fn build_problem<'m>(
+    models: ghv_core::dynamics::Models<'m>,
+    to: &Params,
+) -> ColdProblem<'m, NoLog> {
+    let mut pb = ColdProblem {
+        m_max: ATLAS_INTERVALS,
+        ..ColdProblem::new(models, Scales::new(ATLAS_WEIGHT_LB), *to, ATLAS_INTERVALS)
+    };
+    pb.settings.continuation = build_continuation_settings();
+    pb
+}
+
 /// Re-derives every entry of `atlas` from its parent's stored data the way the build reached
 /// it: for each, whether it converged and the largest difference of its nodes from the stored
 /// ones (each component relative to max(1, |stored|)).
@@ -253,15 +264,7 @@ pub fn rederive_atlas(atlas: &[AtlasEntry<'_>]) -> Result<Vec<(bool, f64)>, Plan
     for e in atlas {
         let parent = e.parent.map(|k| &atlas[k as usize]);
         let from = parent.map_or_else(ghv_core::ocp::seed::seed_params, |p| p.params);
-        let mut pb = ColdProblem {
-            m_max: ATLAS_INTERVALS,
-            ..ColdProblem::new(
-                models,
-                Scales::new(ATLAS_WEIGHT_LB),
-                e.params,
-                ATLAS_INTERVALS,
-            )
-        };
+        let mut pb = build_problem(models, &e.params);
         let att = continue_from_entry(
             &mut ws,
             &mut pb,

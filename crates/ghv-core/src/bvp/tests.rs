@@ -1044,3 +1044,77 @@ fn refused_stale_step_is_retried_fresh_in_its_iteration() {
     };
     assert!(bad.validate().is_err());
 }
+
+/// The stall test (`BvpSettings::stall_window`, `stall_factor`): Bratu beyond its fold
+/// (lambda = 4 > 3.5138, no solution) creeps through damped iterations; with a window of 3 and
+/// a factor of 0.9 the solve stops at the first iteration whose `max |E|` is above 0.9 times
+/// the value three iterations before (checked on its own history), long before the iteration
+/// cap that ends it without the test. Where a root exists (lambda = 1) the test changes
+/// nothing. A window beyond `STALL_WINDOW_MAX` or a factor outside (0, 1] is refused.
+#[test]
+fn creeping_iterations_stop_as_stalled() {
+    let m = 100;
+    let mut ws = BvpWorkspace::<2, 100>::new_boxed();
+    let plain = BvpSettings {
+        max_iterations: 60,
+        ..BvpSettings::default()
+    };
+    let stall = BvpSettings {
+        stall_window: 3,
+        stall_factor: 0.9,
+        ..plain
+    };
+    let zero = || guess(m, 0.0, 1.0, |_| V::<2>::zeros());
+    let mut y = zero();
+    let free = ws
+        .solve(&mut Bratu { lambda: 4.0 }, 0.0, 1.0, &mut y, &plain)
+        .unwrap();
+    assert!(!free.converged(), "{free:?}");
+    let mut y = zero();
+    let rep = ws
+        .solve(&mut Bratu { lambda: 4.0 }, 0.0, 1.0, &mut y, &stall)
+        .unwrap();
+    assert_eq!(rep.status, BvpStatus::Stalled, "{rep:?}");
+    let h = rep.history();
+    let c = h.len() - 1;
+    assert_eq!(c, rep.iterations, "{rep:?}");
+    assert!(c >= 3 && h[c] > 0.9 * h[c - 3], "{h:?}");
+    assert!((3..c).all(|j| h[j] <= 0.9 * h[j - 3]), "{h:?}");
+    assert!(
+        rep.iterations < free.iterations,
+        "{} vs {}",
+        rep.iterations,
+        free.iterations
+    );
+    assert!(y.iter().all(|v| v.iter().all(|x| x.is_finite())));
+    let (mut ya, mut yb) = (zero(), zero());
+    let a = ws
+        .solve(&mut Bratu { lambda: 1.0 }, 0.0, 1.0, &mut ya, &plain)
+        .unwrap();
+    let b = ws
+        .solve(&mut Bratu { lambda: 1.0 }, 0.0, 1.0, &mut yb, &stall)
+        .unwrap();
+    assert!(a.converged() && b.converged(), "{a:?} {b:?}");
+    assert_eq!(a.iterations, b.iterations);
+    assert_eq!(ya, yb);
+    for bad in [
+        BvpSettings {
+            stall_window: STALL_WINDOW_MAX + 1,
+            ..stall
+        },
+        BvpSettings {
+            stall_factor: 0.0,
+            ..stall
+        },
+        BvpSettings {
+            stall_factor: 1.5,
+            ..stall
+        },
+        BvpSettings {
+            stall_factor: f64::NAN,
+            ..stall
+        },
+    ] {
+        assert!(bad.validate().is_err(), "{bad:?}");
+    }
+}

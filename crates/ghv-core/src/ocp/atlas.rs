@@ -36,8 +36,8 @@ pub const ATLAS_WEIGHT_LB: f64 = 280_000.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AtlasReach {
     /// Straight continuation (every parameter blended at once) from the parent's stored data
-    /// on [`ATLAS_INTERVALS`] intervals with the default [`ContinuationSettings`], then a
-    /// Newton solve of the entry itself.
+    /// on [`ATLAS_INTERVALS`] intervals with [`build_continuation_settings`], then a Newton
+    /// solve of the entry itself.
     Straight,
 }
 
@@ -62,6 +62,20 @@ mod data {
     use super::super::Target;
     use super::{AtlasEntry, AtlasReach, Params};
     include!("atlas_data.rs");
+}
+
+/// The continuation settings of `ghv atlas build` and of the entries' re-derivation: the
+/// default's without the stall test ([`crate::bvp::BvpSettings::stall_window`] 0), the
+/// settings the shipped entries were grown with (a creeping step there runs to its cap).
+pub fn build_continuation_settings() -> ContinuationSettings {
+    let d = ContinuationSettings::default();
+    ContinuationSettings {
+        newton: crate::bvp::BvpSettings {
+            stall_window: 0,
+            ..d.newton
+        },
+        ..d
+    }
 }
 
 /// The shipped atlas (empty in a build without the `atlas` feature).
