@@ -1302,7 +1302,7 @@ fn warm_chain_to_the_low_starts_of_table_7_1() {
 
 /// g from a second start: the high final altitudes by warm continuation in the target (the
 /// reference prototype reached 200,000 ft at 16,000 ft/s from 90,000 ft this way) end on the
-/// same optima as the cold solves of the same scenarios (within 1 lb).
+/// same optima as the cold solves of the same scenarios on the same grid (within 1 lb).
 #[test]
 #[ignore = "two cold solves, two warm chains and two more cold solves (~40 s in release)"]
 fn g_warm_chain_to_the_high_targets_matches_cold() {
@@ -1333,7 +1333,12 @@ fn g_warm_chain_to_the_high_targets_matches_cold() {
                 let (Some(w), Some(sc)) = (sols.last(), steps.last()) else {
                     continue;
                 };
-                let c = solve_logged(sc, None).expect("cold solve of the chain's end");
+                // On the chain's grid: the warm chain refines where its continuation stalls,
+                // the cold solve may converge on the coarser one (the layer corners rounded
+                // within 1 m), where the optimum differs by its discretization (~2 lb).
+                let mut on_grid = sc.clone();
+                on_grid.solver.nodes = Some(w.intervals);
+                let c = solve_logged(&on_grid, None).expect("cold solve of the chain's end");
                 if c.intervals != w.intervals || (c.final_weight_lb - w.final_weight_lb).abs() > 1.0
                 {
                     failures.push(format!(

@@ -599,6 +599,19 @@ struct Done {
 /// ([`Planner::cold_smoothed_first`]); the solution is returned on the last.
 pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
 
+/// Newton-iteration budget of the exact models' cold path that a relaxed or corner-rounded
+/// candidate of [`Planner::cold_smoothed_first`] is checked against.
+pub const COLD_EXACT_RETRY_ITERATIONS: usize = 2_000;
+
+/// A near-exact solution of [`Planner::near_exact`] with what re-evaluates it.
+struct Candidate {
+    outcome: ColdOutcome,
+    models: ModelSet,
+    settings: OcpSettings,
+    nodes: Vec<ghv_core::ocp::Node>,
+    grid: Grid,
+}
+
 /// What [`Planner::cold_smoothed_first`] ended with.
 struct ColdOutcome {
     report: ColdStartReport,
@@ -1043,17 +1056,13 @@ impl Planner {
     /// relaxed ([`COLD_MIX_EPS`]: where two maxima of H nearly tie, their smooth blend, so a
     /// switch of the optimal control moves the residual continuously), then Newton on `set`'s own
     /// models from that solution with the switches exact (the optimum moves by about a pound).
-    /// Where that last solve does not converge:
-    /// - the switches relaxed on `set`'s models: an optimum with a relaxed arc (two maxima of H
-    ///   tying along it), returned with the smoothing;
-    /// - else `set`'s layer corners sharpened in steps ([`COLD_CORNER_LADDER_M`]), the solution
-    ///   returned on the last (1 m): a grid midpoint on a layer boundary, where the sharp
-    ///   corner's jump of the costate equations leaves the discrete problem without a root
-    ///   nearby (envelope draw 30: the sharp corner's other root, found by the chain in 2,475
-    ///   iterations, is 1.9 lb lighter; 100 / 10 / 1 m give 211,480.45 / .50 / .51 lb);
-    ///
-    /// and where the first stage fails, [`Planner::cold`] on `set` itself, as before (the
-    /// iterations spent are counted). A set that is already smooth is solved directly.
+    /// Where that last solve does not converge, a candidate ([`Planner::near_exact`]: the
+    /// switches relaxed, or the layer corners rounded within 1 m), then the cold path with the
+    /// switches exact within [`COLD_EXACT_RETRY_ITERATIONS`]: the heavier of the two is returned (a
+    /// relaxed path can end on a worse family: the 195,000 ft dive-first seed's relaxed
+    /// candidate is 746 lb lighter than the exact path's extremal). Where the first stage
+    /// fails, [`Planner::cold`] on `set` itself, as before (the iterations spent are counted).
+    /// A set that is already smooth is solved directly.
     fn cold_smoothed_first(
         &mut self,
         set: &ModelSet,
@@ -1064,14 +1073,14 @@ impl Planner {
     ) -> Result<ColdOutcome, PlanError> {
         let smooth = set.clone().smoothed();
         if smooth.atmosphere == set.atmosphere && smooth.wind == set.wind {
-            let (report, start) = self.cold(set, scales, base, goal, sc)?;
+            let (report, start) = self.cold(set, scales, base, goal, sc, None)?;
             return Ok(ColdOutcome::exact(report, start));
         }
         let relaxed = OcpSettings {
             mix_eps: COLD_MIX_EPS,
             ..*base
         };
-        let spent = match self.cold(&smooth, scales, &relaxed, goal, sc) {
+        let spent = match self.cold(&smooth, scales, &relaxed, goal, sc, None) {
             Ok((mut r, start)) => {
                 let m = self.ws.m;
                 let stage: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
@@ -1086,65 +1095,192 @@ impl Planner {
                     r.last = polish;
                     return Ok(ColdOutcome::exact(r, start));
                 }
-                self.ws.nodes[..=m].copy_from_slice(&stage);
-                let mixed = OcpSettings {
-                    mix_eps: COLD_MIX_EPS,
-                    ..exact
-                };
-                let p = self.polish(set, goal, scales, &mixed, "relaxed polish")?;
-                r.newton_iterations += p.iterations;
-                if p.converged() {
-                    r.last = p;
-                    let n = self.ws.controls[..m]
-                        .iter()
-                        .filter(|c| c.mix > 1e-6)
-                        .count();
-                    return Ok(ColdOutcome {
-                        report: r,
-                        start: format!(
-                            "{start}, switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})"
-                        ),
-                        mix_eps: COLD_MIX_EPS,
-                        corner_m: 0.0,
-                    });
+                match self.near_exact(set, goal, scales, &exact, &stage, r, start)? {
+                    Some(c) => return self.exact_or_candidate(set, scales, base, goal, sc, c),
+                    None => r.newton_iterations,
                 }
-                self.ws.nodes[..=m].copy_from_slice(&stage);
-                let mut sharpened = true;
-                for w in COLD_CORNER_LADDER_M {
-                    let mut cornered = set.clone();
-                    cornered.atmosphere.corner_smoothing_m = w;
-                    let p = self.polish(&cornered, goal, scales, &exact, "corners sharpened")?;
-                    r.newton_iterations += p.iterations;
-                    r.last = p;
-                    if !p.converged() {
-                        sharpened = false;
-                        break;
-                    }
-                }
-                if sharpened {
-                    let w = COLD_CORNER_LADDER_M[COLD_CORNER_LADDER_M.len() - 1];
-                    return Ok(ColdOutcome {
-                        report: r,
-                        start: format!(
-                            "{start} with the layer corners rounded within {w} m (a midpoint on a layer boundary)"
-                        ),
-                        mix_eps: 0.0,
-                        corner_m: w,
-                    });
-                }
-                r.newton_iterations
             }
             Err(PlanError::NotConverged { iterations, .. }) => iterations,
             Err(e) => return Err(e),
         };
-        let (mut r, start) = self.cold(set, scales, base, goal, sc).map_err(|mut e| {
-            if let PlanError::NotConverged { iterations, .. } = &mut e {
-                *iterations += spent;
-            }
-            e
-        })?;
+        let (mut r, start) = self
+            .cold(set, scales, base, goal, sc, None)
+            .map_err(|mut e| {
+                if let PlanError::NotConverged { iterations, .. } = &mut e {
+                    *iterations += spent;
+                }
+                e
+            })?;
         r.newton_iterations += spent;
         Ok(ColdOutcome::exact(r, start))
+    }
+
+    /// Where the exact polish of [`Planner::cold_smoothed_first`] stalls, from the first stage's
+    /// solution `stage` (its report `r`, its start string `start`):
+    /// - the switches relaxed on `set`'s models: an optimum with a relaxed arc (two maxima of H
+    ///   tying along it), kept with the smoothing;
+    /// - else `set`'s layer corners sharpened in steps ([`COLD_CORNER_LADDER_M`]), the solution
+    ///   kept on the last (1 m): a grid midpoint on a layer boundary, where the sharp corner's
+    ///   jump of the costate equations leaves the discrete problem without a root nearby
+    ///   (envelope draw 30: 100 / 10 / 1 m give 211,480.45 / .50 / .51 lb; the sharp corner's
+    ///   other root, found by the chain in 2,475 iterations, is 1.9 lb lighter).
+    ///
+    /// The candidate with its models and settings, or `None` (the workspace holds `stage` then).
+    #[allow(clippy::too_many_arguments)]
+    fn near_exact(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        exact: &OcpSettings,
+        stage: &[ghv_core::ocp::Node],
+        mut r: ColdStartReport,
+        start: String,
+    ) -> Result<Option<Candidate>, PlanError> {
+        let m = self.ws.m;
+        self.ws.nodes[..=m].copy_from_slice(stage);
+        let mixed = OcpSettings {
+            mix_eps: COLD_MIX_EPS,
+            ..*exact
+        };
+        let p = self.polish(set, goal, scales, &mixed, "relaxed polish")?;
+        r.newton_iterations += p.iterations;
+        if p.converged() {
+            r.last = p;
+            let n = self.ws.controls[..m]
+                .iter()
+                .filter(|c| c.mix > 1e-6)
+                .count();
+            return Ok(Some(Candidate {
+                outcome: ColdOutcome {
+                    report: r,
+                    start: format!(
+                        "{start}, switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})"
+                    ),
+                    mix_eps: COLD_MIX_EPS,
+                    corner_m: 0.0,
+                },
+                models: set.clone(),
+                settings: mixed,
+                nodes: self.ws.nodes[..=m].to_vec(),
+                grid: self.ws.grid,
+            }));
+        }
+        self.ws.nodes[..=m].copy_from_slice(stage);
+        let mut cornered = set.clone();
+        for w in COLD_CORNER_LADDER_M {
+            cornered.atmosphere.corner_smoothing_m = w;
+            let p = self.polish(&cornered, goal, scales, exact, "corners sharpened")?;
+            r.newton_iterations += p.iterations;
+            r.last = p;
+            if !p.converged() {
+                self.ws.nodes[..=m].copy_from_slice(stage);
+                return Ok(None);
+            }
+        }
+        let w = cornered.atmosphere.corner_smoothing_m;
+        Ok(Some(Candidate {
+            outcome: ColdOutcome {
+                report: r,
+                start: format!(
+                    "{start} with the layer corners rounded within {w} m (a midpoint on a layer boundary)"
+                ),
+                mix_eps: 0.0,
+                corner_m: w,
+            },
+            models: cornered,
+            settings: *exact,
+            nodes: self.ws.nodes[..=m].to_vec(),
+            grid: self.ws.grid,
+        }))
+    }
+
+    /// The cold path with the switches exact (the smoothed models, then Newton on `set`'s)
+    /// within [`COLD_EXACT_RETRY_ITERATIONS`] against the candidate `c` of
+    /// [`Planner::near_exact`]: the heavier final weight wins (the candidate on a tie or a
+    /// failure), the iterations of both counted.
+    fn exact_or_candidate(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        base: &OcpSettings,
+        goal: &Params,
+        sc: &Scenario,
+        c: Candidate,
+    ) -> Result<ColdOutcome, PlanError> {
+        let mc = c.nodes.len() - 1;
+        let m_cand = c.nodes[mc][6];
+        let spent = c.outcome.report.newton_iterations;
+        let budget = COLD_EXACT_RETRY_ITERATIONS;
+        let smooth = set.clone().smoothed();
+        let exact = OcpSettings {
+            eps_roll: goal_eps_roll(goal),
+            ..*base
+        };
+        // The path of exact switches: the smoothed models then Newton on `set`'s, else `set`'s
+        // own cold path, within one budget.
+        let mut retry;
+        let first = match self.cold(&smooth, scales, base, goal, sc, Some(budget)) {
+            Ok((mut r, start)) => {
+                let p = self.polish(set, goal, scales, &exact, "exact polish")?;
+                r.newton_iterations += p.iterations;
+                r.last = p;
+                retry = r.newton_iterations;
+                p.converged().then(|| {
+                    (
+                        r,
+                        format!("{start} on the smoothed models with exact switches, then the exact ones"),
+                    )
+                })
+            }
+            Err(PlanError::NotConverged { iterations, .. }) => {
+                retry = iterations;
+                None
+            }
+            Err(e) => return Err(e),
+        };
+        let found = match first {
+            Some(f) => Some(f),
+            None if retry < budget => {
+                match self.cold(set, scales, base, goal, sc, Some(budget - retry)) {
+                    Ok((mut r, start)) => {
+                        r.newton_iterations += retry;
+                        Some((r, start))
+                    }
+                    Err(PlanError::NotConverged { iterations, .. }) => {
+                        retry += iterations;
+                        None
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+            None => None,
+        };
+        if let Some((mut r, start)) = found {
+            let m = self.ws.m;
+            if self.ws.nodes[m][6] > m_cand {
+                r.newton_iterations += spent;
+                return Ok(ColdOutcome::exact(r, start));
+            }
+            retry = r.newton_iterations;
+        }
+        // The candidate back in the workspace, its controls re-evaluated by a solve there.
+        self.ws.grid = c.grid;
+        self.ws.load_on(&c.nodes, None, c.grid, mc)?;
+        let p = self.polish(&c.models, goal, scales, &c.settings, "candidate")?;
+        let mut out = c.outcome;
+        out.report.newton_iterations += retry + p.iterations;
+        if !p.converged() {
+            return Err(PlanError::NotConverged {
+                status: format!("{:?}", p.status),
+                iterations: out.report.newton_iterations,
+                link: "candidate".into(),
+                reached: 1.0,
+                reason: "the kept candidate did not re-converge".into(),
+            });
+        }
+        out.report.last = p;
+        Ok(out)
     }
 
     /// One Newton solve of `goal` on `set` with `settings` from the nodes in the workspace
@@ -1171,11 +1307,14 @@ impl Planner {
         base: &OcpSettings,
         goal: &Params,
         sc: &Scenario,
+        budget: Option<usize>,
     ) -> Result<(ColdStartReport, String), PlanError> {
         let m = sc.solver.intervals();
+        let d = ColdStartSettings::default();
         let cs = ColdStartSettings {
             continuation: self.continuation,
-            ..ColdStartSettings::default()
+            max_newton_iterations: budget.unwrap_or(d.max_newton_iterations),
+            ..d
         };
         let models = set.models();
         let verbose = self.verbose;
@@ -1240,7 +1379,7 @@ impl Planner {
             mix_eps: BANK_LIMIT_MIX_EPS,
             ..*base
         };
-        let (mut r, s) = self.cold(set, scales, &relaxed, goal, sc)?;
+        let (mut r, s) = self.cold(set, scales, &relaxed, goal, sc, None)?;
         let m = self.ws.m;
         let nodes: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
         let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();
