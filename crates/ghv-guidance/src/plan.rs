@@ -599,9 +599,13 @@ struct Done {
 /// ([`Planner::cold_smoothed_first`]); the solution is returned on the last.
 pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
 
-/// Newton-iteration budget of the exact models' cold path that a relaxed or corner-rounded
-/// candidate of [`Planner::cold_smoothed_first`] is checked against.
-pub const COLD_EXACT_RETRY_ITERATIONS: usize = 2_000;
+/// Newton-iteration budget of the exact-switch cold path that a relaxed or corner-rounded
+/// candidate of [`Planner::cold_smoothed_first`] is checked against: the cold solve's own
+/// ([`ColdStartSettings::max_newton_iterations`]), so where the exact path converged before the
+/// relaxed first stage, its extremal is still found (envelope draw 27 of seed 99: the relaxed
+/// candidate is 7,179 lb lighter than the whole chain's extremal, found after 4,229 iterations;
+/// with 2,000 it was missed). A cold solve therefore spends at most twice that plus its polishes.
+pub const COLD_EXACT_RETRY_ITERATIONS: usize = 5_000;
 
 /// A near-exact solution of [`Planner::near_exact`] with what re-evaluates it.
 struct Candidate {
@@ -1060,7 +1064,8 @@ impl Planner {
     /// switches relaxed, or the layer corners rounded within 1 m), then the cold path with the
     /// switches exact within [`COLD_EXACT_RETRY_ITERATIONS`]: the heavier of the two is returned (a
     /// relaxed path can end on a worse family: the 195,000 ft dive-first seed's relaxed
-    /// candidate is 746 lb lighter than the exact path's extremal). Where the first stage
+    /// candidate is 746 lb lighter than the exact path's extremal, the climb-first seed's
+    /// corner-rounded one 461 lb). Where the first stage
     /// fails, [`Planner::cold`] on `set` itself, as before (the iterations spent are counted).
     /// A set that is already smooth is solved directly.
     fn cold_smoothed_first(
