@@ -607,6 +607,12 @@ pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
 /// with 2,000 it was missed). A cold solve therefore spends at most twice that plus its polishes.
 pub const COLD_EXACT_RETRY_ITERATIONS: usize = 5_000;
 
+/// Relative final-mass margin within which the exact-switch path's solution is preferred to a
+/// candidate of [`Planner::near_exact`] (5e-5, ~11 lb: above the differences that the grid,
+/// M = 100 against 200, and the relaxation make on one family, 1.7-6.2 lb over the envelope
+/// draws; far below the 460-7,200 lb between families seen).
+pub const CANDIDATE_MARGIN: f64 = 5e-5;
+
 /// A near-exact solution of [`Planner::near_exact`] with what re-evaluates it.
 struct Candidate {
     outcome: ColdOutcome,
@@ -1062,8 +1068,8 @@ impl Planner {
     /// models from that solution with the switches exact (the optimum moves by about a pound).
     /// Where that last solve does not converge, a candidate ([`Planner::near_exact`]: the
     /// switches relaxed, or the layer corners rounded within 1 m), then the cold path with the
-    /// switches exact within [`COLD_EXACT_RETRY_ITERATIONS`]: the heavier of the two is returned (a
-    /// relaxed path can end on a worse family: the 195,000 ft dive-first seed's relaxed
+    /// switches exact within [`COLD_EXACT_RETRY_ITERATIONS`]: its solution unless the candidate
+    /// is heavier by more than [`CANDIDATE_MARGIN`] (a relaxed path can end on a worse family: the 195,000 ft dive-first seed's relaxed
     /// candidate is 746 lb lighter than the exact path's extremal, the climb-first seed's
     /// corner-rounded one 461 lb). Where the first stage
     /// fails, [`Planner::cold`] on `set` itself, as before (the iterations spent are counted).
@@ -1202,8 +1208,9 @@ impl Planner {
 
     /// The cold path with the switches exact (the smoothed models, then Newton on `set`'s)
     /// within [`COLD_EXACT_RETRY_ITERATIONS`] against the candidate `c` of
-    /// [`Planner::near_exact`]: the heavier final weight wins (the candidate on a tie or a
-    /// failure), the iterations of both counted.
+    /// [`Planner::near_exact`]: the exact path's solution unless the candidate is heavier by
+    /// more than [`CANDIDATE_MARGIN`] (the candidate on a failure), the iterations of both
+    /// counted.
     fn exact_or_candidate(
         &mut self,
         set: &ModelSet,
@@ -1263,7 +1270,9 @@ impl Planner {
         };
         if let Some((mut r, start)) = found {
             let m = self.ws.m;
-            if self.ws.nodes[m][6] > m_cand {
+            // The same family within the grids' and the smoothing's differences: the problem as
+            // posed wins.
+            if self.ws.nodes[m][6] >= m_cand * (1.0 - CANDIDATE_MARGIN) {
                 r.newton_iterations += spent;
                 return Ok(ColdOutcome::exact(r, start));
             }
