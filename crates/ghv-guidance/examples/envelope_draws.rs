@@ -23,6 +23,7 @@ fn main() {
     let mut pick = Vec::new();
     let mut survey = false;
     let mut gap: Option<f64> = None;
+    let mut gap_down: Option<f64> = None;
     let mut smooth = false;
     let mut verbose = false;
     let mut args = std::env::args().skip(1);
@@ -33,12 +34,19 @@ fn main() {
             "--smooth" => smooth = true,
             "--verbose" => verbose = true,
             "--gap" => gap = args.next().and_then(|v| v.parse().ok()),
+            "--gap-down" => {
+                gap_down = args.next().and_then(|v| v.parse().ok());
+            }
             "--n" => n = args.next().and_then(|v| v.parse().ok()).unwrap_or(n),
             k => pick.extend(k.parse::<usize>().ok()),
         }
     }
     if let Some(hf) = gap {
         run_gap(hf);
+        return;
+    }
+    if let Some(hf) = gap_down {
+        run_gap_down(hf);
         return;
     }
     let draws = envelope_scenarios(seed, n);
@@ -184,6 +192,54 @@ fn run_gap(hf: f64) {
                 println!("alpha <= {next:.3}: {e}");
                 da *= 0.5;
                 if da < 0.01 {
+                    break;
+                }
+            }
+        }
+    }
+    println!("total {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+/// The alpha-bound gap from above: 75,000 ft to 200,000 ft at 16,000 ft/s with alpha <= 8.5 deg
+/// cold, then the target altitude lowered in warm steps to `hf`.
+fn run_gap_down(hf: f64) {
+    let mut sc = ghv_guidance::Scenario::nominal();
+    sc.initial.altitude_ft = 75_000.0;
+    sc.target.altitude_ft = 200_000.0;
+    sc.target.speed_ft_s = 16_000.0;
+    sc.constraints.alpha_max_deg = Some(8.5);
+    let mut planner = Planner::new();
+    let t0 = std::time::Instant::now();
+    let mut s = match planner.solve(&sc, None) {
+        Ok(s) => s,
+        Err(e) => {
+            println!("200,000 ft: {e}");
+            return;
+        }
+    };
+    println!(
+        "200,000 ft: {:.1} lb, alpha max {:.3} deg, {} its, {:.0} ms, M = {}",
+        s.final_weight_lb, s.max_alpha_deg, s.newton_iterations, s.solve_time_ms, s.intervals
+    );
+    let mut h = 200_000.0;
+    let mut dh = 2_000.0;
+    while h > hf + 1e-9 {
+        let next = (h - dh).max(hf);
+        sc.target.altitude_ft = next;
+        match planner.solve(&sc, Some(&s)) {
+            Ok(n) => {
+                println!(
+                    "{next:.0} ft: {:.1} lb, {} its, {:.2} s tf, M = {}",
+                    n.final_weight_lb, n.newton_iterations, n.final_time_s, n.intervals
+                );
+                s = n;
+                h = next;
+                dh = (dh * 1.5).min(5_000.0);
+            }
+            Err(e) => {
+                println!("{next:.0} ft: {e}");
+                dh *= 0.5;
+                if dh < 50.0 {
                     break;
                 }
             }
