@@ -622,6 +622,17 @@ struct Candidate {
     grid: Grid,
 }
 
+/// How [`Planner::two_stage`] ended.
+enum Stage {
+    /// Both stages converged: the report and the start string.
+    Polished(ColdStartReport, String),
+    /// The first stage converged, Newton on the exact models did not: the first stage's
+    /// report, its start string and its nodes.
+    PolishStalled(ColdStartReport, String, Vec<ghv_core::ocp::Node>),
+    /// The first stage did not converge after these Newton iterations.
+    Failed(usize),
+}
+
 /// What [`Planner::cold_smoothed_first`] ended with.
 struct ColdOutcome {
     report: ColdStartReport,
@@ -1065,15 +1076,12 @@ impl Planner {
     /// so no continuation step stalls at a layer boundary or a wind knot) with the switches
     /// relaxed ([`COLD_MIX_EPS`]: where two maxima of H nearly tie, their smooth blend, so a
     /// switch of the optimal control moves the residual continuously), then Newton on `set`'s own
-    /// models from that solution with the switches exact (the optimum moves by about a pound).
-    /// Where that last solve does not converge, a candidate ([`Planner::near_exact`]: the
-    /// switches relaxed, or the layer corners rounded within 1 m), then the cold path with the
-    /// switches exact within [`COLD_EXACT_RETRY_ITERATIONS`]: its solution unless the candidate
-    /// is heavier by more than [`CANDIDATE_MARGIN`] (a relaxed path can end on a worse family: the 195,000 ft dive-first seed's relaxed
-    /// candidate is 746 lb lighter than the exact path's extremal, the climb-first seed's
-    /// corner-rounded one 461 lb). Where the first stage
-    /// fails, [`Planner::cold`] on `set` itself, as before (the iterations spent are counted).
-    /// A set that is already smooth is solved directly.
+    /// models from that solution with the switches exact (the optimum moves by about a pound):
+    /// [`Planner::two_stage`]. Where that last solve does not converge, a candidate
+    /// ([`Planner::near_exact`]: the switches relaxed, or the layer corners rounded within 1 m)
+    /// checked against the exact-switch path ([`Planner::exact_or_candidate`]). Where the first
+    /// stage fails, [`Planner::cold`] on `set` itself, as before (the iterations spent are
+    /// counted). A set that is already smooth is solved directly.
     fn cold_smoothed_first(
         &mut self,
         set: &ModelSet,
@@ -1091,28 +1099,15 @@ impl Planner {
             mix_eps: COLD_MIX_EPS,
             ..*base
         };
-        let spent = match self.cold(&smooth, scales, &relaxed, goal, sc, None) {
-            Ok((mut r, start)) => {
-                let m = self.ws.m;
-                let stage: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
-                let exact = OcpSettings {
-                    eps_roll: goal_eps_roll(goal),
-                    ..*base
-                };
-                let start = format!("{start} on the smoothed models, then the exact ones");
-                let polish = self.polish(set, goal, scales, &exact, "exact polish")?;
-                r.newton_iterations += polish.iterations;
-                if polish.converged() {
-                    r.last = polish;
-                    return Ok(ColdOutcome::exact(r, start));
-                }
-                match self.near_exact(set, goal, scales, &exact, &stage, r, start)? {
+        let spent = match self.two_stage(set, scales, &relaxed, goal, sc, None)? {
+            Stage::Polished(r, start) => return Ok(ColdOutcome::exact(r, start)),
+            Stage::PolishStalled(r, start, stage) => {
+                match self.near_exact(set, goal, scales, &stage, r, start)? {
                     Some(c) => return self.exact_or_candidate(set, scales, base, goal, sc, c),
                     None => r.newton_iterations,
                 }
             }
-            Err(PlanError::NotConverged { iterations, .. }) => iterations,
-            Err(e) => return Err(e),
+            Stage::Failed(iterations) => iterations,
         };
         let (mut r, start) = self
             .cold(set, scales, base, goal, sc, None)
@@ -1126,6 +1121,48 @@ impl Planner {
         Ok(ColdOutcome::exact(r, start))
     }
 
+    /// A cold solve of `goal` on the smoothed models with `stage` settings (the switches relaxed
+    /// or exact; within `budget` Newton iterations, default the cold solve's), then Newton on
+    /// `set`'s models with the switches exact from there.
+    fn two_stage(
+        &mut self,
+        set: &ModelSet,
+        scales: Scales,
+        stage: &OcpSettings,
+        goal: &Params,
+        sc: &Scenario,
+        budget: Option<usize>,
+    ) -> Result<Stage, PlanError> {
+        let smooth = set.clone().smoothed();
+        let (mut r, start) = match self.cold(&smooth, scales, stage, goal, sc, budget) {
+            Ok(v) => v,
+            Err(PlanError::NotConverged { iterations, .. }) => {
+                return Ok(Stage::Failed(iterations))
+            }
+            Err(e) => return Err(e),
+        };
+        let m = self.ws.m;
+        let nodes: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
+        let exact = OcpSettings {
+            eps_roll: goal_eps_roll(goal),
+            mix_eps: 0.0,
+            ..*stage
+        };
+        let switches = if stage.mix_eps > 0.0 {
+            ""
+        } else {
+            " with exact switches"
+        };
+        let start = format!("{start} on the smoothed models{switches}, then the exact ones");
+        let polish = self.polish(set, goal, scales, &exact, "exact polish")?;
+        r.newton_iterations += polish.iterations;
+        if polish.converged() {
+            r.last = polish;
+            return Ok(Stage::Polished(r, start));
+        }
+        Ok(Stage::PolishStalled(r, start, nodes))
+    }
+
     /// Where the exact polish of [`Planner::cold_smoothed_first`] stalls, from the first stage's
     /// solution `stage` (its report `r`, its start string `start`):
     /// - the switches relaxed on `set`'s models: an optimum with a relaxed arc (two maxima of H
@@ -1137,18 +1174,20 @@ impl Planner {
     ///   other root, found by the chain in 2,475 iterations, is 1.9 lb lighter).
     ///
     /// The candidate with its models and settings, or `None` (the workspace holds `stage` then).
-    #[allow(clippy::too_many_arguments)]
     fn near_exact(
         &mut self,
         set: &ModelSet,
         goal: &Params,
         scales: Scales,
-        exact: &OcpSettings,
         stage: &[ghv_core::ocp::Node],
         mut r: ColdStartReport,
         start: String,
     ) -> Result<Option<Candidate>, PlanError> {
         let m = self.ws.m;
+        let exact = &OcpSettings {
+            eps_roll: goal_eps_roll(goal),
+            ..OcpSettings::for_models(&set.models())
+        };
         self.ws.nodes[..=m].copy_from_slice(stage);
         let mixed = OcpSettings {
             mix_eps: COLD_MIX_EPS,
@@ -1206,11 +1245,13 @@ impl Planner {
         }))
     }
 
-    /// The cold path with the switches exact (the smoothed models, then Newton on `set`'s)
-    /// within [`COLD_EXACT_RETRY_ITERATIONS`] against the candidate `c` of
+    /// The cold path with the switches exact ([`Planner::two_stage`], else `set`'s own cold
+    /// path, within [`COLD_EXACT_RETRY_ITERATIONS`] in all) against the candidate `c` of
     /// [`Planner::near_exact`]: the exact path's solution unless the candidate is heavier by
     /// more than [`CANDIDATE_MARGIN`] (the candidate on a failure), the iterations of both
-    /// counted.
+    /// counted. A relaxed path can end on a worse family: the 195,000 ft dive-first seed's
+    /// relaxed candidate is 746 lb lighter than the exact path's extremal, the climb-first
+    /// seed's corner-rounded one 461 lb.
     fn exact_or_candidate(
         &mut self,
         set: &ModelSet,
@@ -1224,60 +1265,41 @@ impl Planner {
         let m_cand = c.nodes[mc][6];
         let spent = c.outcome.report.newton_iterations;
         let budget = COLD_EXACT_RETRY_ITERATIONS;
-        let smooth = set.clone().smoothed();
-        let exact = OcpSettings {
-            eps_roll: goal_eps_roll(goal),
-            ..*base
+        let mut retry = match self.two_stage(set, scales, base, goal, sc, Some(budget))? {
+            Stage::Polished(r, start) => Ok((r, start)),
+            Stage::PolishStalled(r, ..) => Err(r.newton_iterations),
+            Stage::Failed(iterations) => Err(iterations),
         };
-        // The path of exact switches: the smoothed models then Newton on `set`'s, else `set`'s
-        // own cold path, within one budget.
-        let mut retry;
-        let first = match self.cold(&smooth, scales, base, goal, sc, Some(budget)) {
-            Ok((mut r, start)) => {
-                let p = self.polish(set, goal, scales, &exact, "exact polish")?;
-                r.newton_iterations += p.iterations;
-                r.last = p;
-                retry = r.newton_iterations;
-                p.converged().then(|| {
-                    (
-                        r,
-                        format!("{start} on the smoothed models with exact switches, then the exact ones"),
-                    )
-                })
-            }
-            Err(PlanError::NotConverged { iterations, .. }) => {
-                retry = iterations;
-                None
-            }
-            Err(e) => return Err(e),
-        };
-        let found = match first {
-            Some(f) => Some(f),
-            None if retry < budget => {
-                match self.cold(set, scales, base, goal, sc, Some(budget - retry)) {
-                    Ok((mut r, start)) => {
-                        r.newton_iterations += retry;
-                        Some((r, start))
-                    }
-                    Err(PlanError::NotConverged { iterations, .. }) => {
-                        retry += iterations;
-                        None
-                    }
-                    Err(e) => return Err(e),
+        if let Err(its) = retry {
+            retry = match self.cold(
+                set,
+                scales,
+                base,
+                goal,
+                sc,
+                Some(budget.saturating_sub(its)),
+            ) {
+                Ok((mut r, start)) => {
+                    r.newton_iterations += its;
+                    Ok((r, start))
                 }
-            }
-            None => None,
-        };
-        if let Some((mut r, start)) = found {
-            let m = self.ws.m;
-            // The same family within the grids' and the smoothing's differences: the problem as
-            // posed wins.
-            if self.ws.nodes[m][6] >= m_cand * (1.0 - CANDIDATE_MARGIN) {
-                r.newton_iterations += spent;
-                return Ok(ColdOutcome::exact(r, start));
-            }
-            retry = r.newton_iterations;
+                Err(PlanError::NotConverged { iterations, .. }) => Err(its + iterations),
+                Err(e) => return Err(e),
+            };
         }
+        let retry = match retry {
+            Ok((mut r, start)) => {
+                let m = self.ws.m;
+                // The same family within the grids' and the smoothing's differences: the
+                // problem as posed wins.
+                if self.ws.nodes[m][6] >= m_cand * (1.0 - CANDIDATE_MARGIN) {
+                    r.newton_iterations += spent;
+                    return Ok(ColdOutcome::exact(r, start));
+                }
+                r.newton_iterations
+            }
+            Err(its) => its,
+        };
         // The candidate back in the workspace, its controls re-evaluated by a solve there.
         self.ws.grid = c.grid;
         self.ws.load_on(&c.nodes, None, c.grid, mc)?;
