@@ -1,8 +1,10 @@
 //! The cold-start envelope (issue 11): seeded random scenarios over the issue's ranges, each
 //! cold-solved from the scenario alone and checked as an optimum, and the shipped atlas
 //! re-derived from its parents. Both are `#[ignore]`d (minutes in release); `.ci/run` runs the
-//! re-derivation, and skips `gap_envelope_cold_start`, named `gap_` because not every draw
-//! converges yet (it measures the gap and fails while there is one): run it with
+//! re-derivation, and skips `gap_envelope_cold_start`, named `gap_` because it fails while the
+//! gap lasts (since session 14 every one of its 40 draws converges, but the optimality checks
+//! do not all pass: the RK4 re-flight of M = 100 controls misses by up to ~15,000 ft, and some
+//! bumps re-targeted end a few lb heavier): run it with
 //! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`.
 
 use crate::ascent::{retarget, terminal_errors, Interp, Replay};
