@@ -17,9 +17,9 @@ create_exception!(
     ConvergenceError,
     PyRuntimeError,
     "A solve that ran and did not converge.\n\n\
-     `status` is the Newton status of the last solve (`LineSearchStalled`, `MaxIterations`, ...), \
-     `iterations` the Newton iterations over all solves, `link` the continuation link that failed \
-     and `reached` how far along it the homotopy got (0 to 1)."
+     `status` is the Newton status of the last solve (`LineSearchStalled`, `Stalled`, \
+     `MaxIterations`, ...), `iterations` the Newton iterations over all solves, `link` the \
+     continuation link that failed and `reached` how far along it the homotopy got (0 to 1)."
 );
 create_exception!(
     ghv,

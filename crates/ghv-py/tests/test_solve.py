@@ -188,7 +188,13 @@ def test_failed_solve_raises_convergence_error_and_releases_the_gil():
     e = result.get("error")
     assert isinstance(e, ghv.ConvergenceError), repr(e)
     assert isinstance(e, RuntimeError)
-    assert e.status in ("LineSearchStalled", "MaxIterations", "SingularJacobian", "NonFinite")
+    assert e.status in (
+        "LineSearchStalled",
+        "Stalled",
+        "MaxIterations",
+        "SingularJacobian",
+        "NonFinite",
+    )
     assert e.status in str(e)
     assert isinstance(e.iterations, int) and e.iterations > 0
     assert isinstance(e.link, str) and e.link
