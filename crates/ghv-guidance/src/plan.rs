@@ -618,8 +618,8 @@ struct Candidate {
     outcome: ColdOutcome,
     models: ModelSet,
     settings: OcpSettings,
+    /// Its nodes (on the planner's grid, `Planner::grid`).
     nodes: Vec<ghv_core::ocp::Node>,
-    grid: Grid,
 }
 
 /// How [`Planner::two_stage`] ended.
@@ -1213,7 +1213,6 @@ impl Planner {
                 models: set.clone(),
                 settings: mixed,
                 nodes: self.ws.nodes[..=m].to_vec(),
-                grid: self.ws.grid,
             }));
         }
         self.ws.nodes[..=m].copy_from_slice(stage);
@@ -1241,7 +1240,6 @@ impl Planner {
             models: cornered,
             settings: *exact,
             nodes: self.ws.nodes[..=m].to_vec(),
-            grid: self.ws.grid,
         }))
     }
 
@@ -1301,8 +1299,8 @@ impl Planner {
             Err(its) => its,
         };
         // The candidate back in the workspace, its controls re-evaluated by a solve there.
-        self.ws.grid = c.grid;
-        self.ws.load_on(&c.nodes, None, c.grid, mc)?;
+        self.ws.grid = self.grid;
+        self.ws.load_on(&c.nodes, None, self.grid, mc)?;
         let p = self.polish(&c.models, goal, scales, &c.settings, "candidate")?;
         let mut out = c.outcome;
         out.report.newton_iterations += retry + p.iterations;
