@@ -10,6 +10,7 @@ mod common;
 
 mod ascent;
 mod campaign;
+mod correction;
 mod docs;
 mod envelope;
 mod faults;

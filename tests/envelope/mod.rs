@@ -28,7 +28,9 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 
 /// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
 /// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight of its controls (10 ms,
-/// linear) within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg; the re-targeted controls with a bump of
+/// cubic in time: the deferred-corrected node controls are fourth-order accurate, and a linear
+/// interpolation of them would add its own O(h^2) error, ~1,000 ft on the steep pull-ups)
+/// within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg; the re-targeted controls with a bump of
 /// +/-0.1 deg on tau in [0.15, 0.45] end no heavier than the re-targeted unperturbed ones (as
 /// `f_optimality_against_retargeted_perturbations`, on 50 ms RK4 steps). The failures.
 fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
@@ -49,8 +51,11 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
             ));
         }
     }
+    if !s.corrected {
+        bad.push(format!("{name}: not deferred-corrected: {}", s.start));
+    }
     let rp = Replay::new(s, 0.01);
-    match rp.fly(rp.tf_s, &|tau| rp.control(tau, Interp::Linear)) {
+    match rp.fly(rp.tf_s, &|tau| rp.control(tau, Interp::Cubic)) {
         Ok(t) => {
             let e = terminal_errors(sc, &t);
             let tol = [100.0, 5.0, 0.05, 0.01];
@@ -99,7 +104,11 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
 #[ignore = "known gap, not run by CI: 40 cold solves and their optimality checks (~20 min)"]
 fn gap_envelope_cold_start() {
     assert_ne!(ENVELOPE_SEED, ATLAS_BUILD_SEED);
-    let scenarios = envelope_scenarios(ENVELOPE_SEED, ENVELOPE_DRAWS);
+    let mut scenarios = envelope_scenarios(ENVELOPE_SEED, ENVELOPE_DRAWS);
+    // The solutions checked are the fourth-order ones (`solver.deferred_correction`).
+    for sc in &mut scenarios {
+        sc.solver.deferred_correction = Some(true);
+    }
     assert_eq!(
         scenarios
             .iter()

@@ -214,6 +214,11 @@ pub struct Solution {
     pub newton_iterations: usize,
     /// Continuation steps taken.
     pub continuation_steps: usize,
+    /// The solution is the deferred correction of the midpoint solution (fourth order; the
+    /// scenario's `solver.deferred_correction`); false when not asked for, or when its solve
+    /// did not converge (then the midpoint solution is returned and `start` says so).
+    #[serde(default)]
+    pub corrected: bool,
     /// How the solve started: "warm", or "cold (...)" saying the path ("atlas:K": continued from
     /// entry K of the solution atlas, `ghv_core::ocp::atlas`) and the exact symmetry
     /// (rotation about the polar axis, hemisphere mirror) it went through.
@@ -820,10 +825,9 @@ impl Planner {
         sc: &Scenario,
         goal: &Params,
         scales: Scales,
-        done: Done,
+        mut done: Done,
     ) -> Result<Solution, PlanError> {
         let m = self.ws.m;
-        let mut sol = self.summarize(set, sc, goal, scales, m, &done.last, done.max_roll)?;
         let env = Environment {
             scales,
             omega: goal.omega,
@@ -836,6 +840,26 @@ impl Planner {
             mix_eps: done.mix_eps,
             ..OcpSettings::for_models(&set.models())
         };
+        let mut corrected = false;
+        if sc.solver.deferred_correction == Some(true) {
+            let a = goal.ascent(set.models(), scales, &settings)?;
+            let r = self
+                .ws
+                .deferred_correction(&a, &ghv_core::ocp::default_bvp_settings())?;
+            self.log_solve("deferred correction", &r);
+            done.iterations += r.iterations;
+            if r.converged() {
+                corrected = true;
+                done.last = r;
+            } else {
+                done.start.push_str(&format!(
+                    "; deferred correction not converged ({:?})",
+                    r.status
+                ));
+            }
+        }
+        let mut sol = self.summarize(set, sc, goal, scales, m, &done.last, done.max_roll)?;
+        sol.corrected = corrected;
         sol.sensitivities =
             sensitivities(&mut self.ws, set, sc, goal, &env, &settings, &sol.nodes)?;
         sol.newton_iterations = done.iterations;
@@ -1632,6 +1656,7 @@ impl Planner {
             max_bank_deg: h["bank_deg"].iter().fold(0.0f64, |a, b| a.max(b.abs())),
             newton_iterations: 0,
             continuation_steps: 0,
+            corrected: false,
             start: String::new(),
             solve_time_ms: 0.0,
             intervals: m,

@@ -244,6 +244,11 @@ pub struct SolverSpec {
     /// `nodes`, at most `MAX_INTERVALS`; equal to `nodes` turns refinement off).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_nodes: Option<usize>,
+    /// Lift the converged solution to fourth order on its grid by one deferred-correction solve
+    /// (`AscentWorkspace::deferred_correction`; default false: the dissertation's
+    /// second-order midpoint solution).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deferred_correction: Option<bool>,
 }
 
 impl SolverSpec {

@@ -97,6 +97,12 @@ impl Solution {
     fn continuation_steps(&self) -> usize {
         self.inner.continuation_steps
     }
+    /// The solution is the deferred correction of the midpoint solution (fourth order; the
+    /// scenario's `solver.deferred_correction`).
+    #[getter]
+    fn corrected(&self) -> bool {
+        self.inner.corrected
+    }
     /// How the solve started: "warm", or "cold (...)" saying which cold path it took.
     #[getter]
     fn start(&self) -> String {

@@ -30,6 +30,7 @@ SUMMARY = [
     "max_bank_deg",
     "newton_iterations",
     "continuation_steps",
+    "corrected",
     "start",
     "solve_time_ms",
     "intervals",

@@ -30,6 +30,8 @@
 //!   resampling);
 //! - `feasibility.rs`: necessary conditions of reachability checked before a solve
 //!   (`check_reachable`, `Infeasibility`);
+//! - `correction.rs`: deferred correction of a converged solution to fourth order
+//!   (`AscentWorkspace::deferred_correction`);
 //! - `continuation.rs`: the continuation driver (`ContinuationSettings`, `ContinuationStatus`);
 //! - `cold_start.rs`: the chain of continuations from nothing (`ColdStartLink`,
 //!   `ColdStartSettings`, `ColdStartStatus`);
@@ -49,6 +51,7 @@ pub mod seed;
 
 mod cold_start;
 mod continuation;
+mod correction;
 mod feasibility;
 mod grid;
 mod params;

@@ -23,6 +23,9 @@ pub struct AscentProblem<'a, 'c> {
     pub reference: &'c [ControlSolution],
     /// Where the nodes lie in scaled time (the BVP's variable is the grid's sigma).
     pub grid: Grid,
+    /// Per-interval shift of the right-hand side (M entries), subtracted from `f`: the deferred
+    /// correction's `Psi_k(Y0) / h` (`correction.rs`); `None` for the midpoint scheme itself.
+    pub correction: Option<&'c [Node]>,
 }
 
 impl AscentProblem<'_, '_> {
@@ -52,6 +55,13 @@ impl AscentProblem<'_, '_> {
             *c = sol;
         }
         Ok(sol)
+    }
+
+    /// `f` less interval `k`'s correction, if any (the Jacobian is the scheme's own).
+    fn shift(&self, k: usize, f: &mut Node) {
+        if let Some(c) = self.correction.and_then(|c| c.get(k)) {
+            *f -= c;
+        }
     }
 
     /// The right-hand side and its Jacobian at `y` with the optimal control `sol` there.
@@ -134,6 +144,7 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         if let Grid::Graded(_) = self.grid {
             *f *= self.grid.rate(t);
         }
+        self.shift(k, f);
         Ok(())
     }
 
@@ -149,7 +160,9 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         let (atm, wind) = memos(&self.ascent);
         let a = with_memos(&self.ascent, &atm, &wind);
         let sol = self.control_on(&a, k, &ya)?;
-        self.jacobian_with(&a, t, &ya, &sol, f, j)
+        self.jacobian_with(&a, t, &ya, &sol, f, j)?;
+        self.shift(k, f);
+        Ok(())
     }
 
     fn rhs_jacobian_at_last_rhs(
@@ -163,7 +176,11 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         // The last `rhs` call at this point left its control in `controls[k]`: the control
         // search (a deterministic function of the point and the fixed reference) is not redone.
         match self.controls.get(k).copied() {
-            Some(sol) => self.jacobian_with(&self.ascent, t, &arr(y), &sol, f, j),
+            Some(sol) => {
+                self.jacobian_with(&self.ascent, t, &arr(y), &sol, f, j)?;
+                self.shift(k, f);
+                Ok(())
+            }
             None => self.rhs_jacobian(k, t, y, f, j),
         }
     }

@@ -124,6 +124,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             grid: self.grid,
             controls: &mut self.controls[..=m],
             reference: &self.reference[..=m],
+            correction: None,
         };
         let nodes = &self.nodes[..=m];
         let r = if factor {

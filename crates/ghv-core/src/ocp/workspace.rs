@@ -94,6 +94,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             grid: self.grid,
             controls: &mut self.controls[..=m],
             reference: &self.reference[..=m],
+            correction: None,
         };
         self.bvp
             .solve(&mut prob, 0.0, 1.0, &mut self.nodes[..=m], settings)
