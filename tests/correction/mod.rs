@@ -32,7 +32,8 @@ fn solve(planner: &mut Planner, m: usize, corrected: bool) -> Solution {
 /// (measured: -0.019 lb against +0.356 lb), corrected M = 100 and M = 200 must agree within a
 /// tenth of the uncorrected pair's difference (0.004 lb against 0.285 lb), and the corrected
 /// M = 100 controls (cubic in time) must re-fly within the envelope test's tolerances (100 ft,
-/// 5 ft/s, 0.05 deg, 0.01 deg). The final time is not compared: the weight is stationary in
+/// 5 ft/s, 0.05 deg, 0.01 deg) and its weight lie within 0.1 lb of the method notes' direct
+/// optimum (227,889.9 lb; the midpoint M = 100 one is 0.36 lb above it). The final time is not compared: the weight is stationary in
 /// it at the optimum, so its discretization error is large and irregular (176.22-176.83 s
 /// over these grids, corrected or not).
 #[test]
@@ -60,6 +61,11 @@ fn deferred_correction_reaches_the_fine_grid_weight_on_the_planar_pullup() {
         "corrected M = 100 - 200: {:e} lb vs midpoint {:e} lb",
         w - dc200,
         mid100 - mid200
+    );
+    // The method notes' direct collocation optimum of the same model (227,889.9 lb).
+    assert!(
+        (w - 227_889.9).abs() <= 0.1,
+        "corrected {w:.4} lb vs direct 227,889.9"
     );
     let rp = Replay::new(&dc100, 0.01);
     let t = rp

@@ -842,12 +842,14 @@ impl Planner {
         };
         let mut corrected = false;
         if sc.solver.deferred_correction == Some(true) {
+            let t0 = std::time::Instant::now();
             let a = goal.ascent(set.models(), scales, &settings)?;
             let r = self
                 .ws
                 .deferred_correction(&a, &ghv_core::ocp::default_bvp_settings())?;
             self.log_solve("deferred correction", &r);
             done.iterations += r.iterations;
+            done.elapsed_ms += t0.elapsed().as_secs_f64() * 1e3;
             if r.converged() {
                 corrected = true;
                 done.last = r;

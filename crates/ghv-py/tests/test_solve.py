@@ -164,6 +164,21 @@ def test_warm_start_from_a_neighbour(nominal):
     assert coarse.intervals == 50 and coarse.histories["time_s"].shape == (51,)
 
 
+def test_deferred_correction_reaches_the_fine_grid_optimum(nominal):
+    """solver.deferred_correction: the corrected M = 100 nominal weight lies within a twentieth of
+    the midpoint solution's error of the Richardson extrapolation of M = 200 and M = 400 midpoint
+    solutions (measured 0.001 lb against 0.77 lb), and within 0.1 lb of the method notes' direct
+    collocation optimum (234,920.6 lb)."""
+    assert not nominal.corrected
+    fine = {m: ghv.solve(ghv.Scenario(solver={"nodes": m, "max_nodes": m})) for m in (200, 400)}
+    rich = (4.0 * fine[400].final_weight_lb - fine[200].final_weight_lb) / 3.0
+    dc = ghv.solve(ghv.Scenario(solver={"deferred_correction": True}))
+    assert dc.corrected and dc.intervals == 100
+    assert abs(dc.final_weight_lb - rich) < 0.05 * abs(nominal.final_weight_lb - rich)
+    assert dc.final_weight_lb == pytest.approx(234_920.6, abs=0.1)
+    assert dc.to_dict()["corrected"] is True
+
+
 # A target the vehicle cannot reach from the nominal start: 25,000 ft/s (near orbital speed) is
 # beyond what the scramjet can give; the solve stalls after ~200 Newton iterations (~8 s).
 UNREACHABLE = dict(name="too fast", target_speed_ft_s=25_000.0)
