@@ -816,18 +816,24 @@ fn e_grid_convergence_second_order() {
 
 /// Re-targets a control family to the four terminal conditions by Newton's method with
 /// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
-/// alpha slope over tau, roll offset) (rad). Returns the converged terminal state and z.
+/// alpha slope over tau, roll offset) (rad), alpha clamped to the scenario's bounds. Returns the
+/// converged terminal state and z.
 pub(crate) fn retarget(
     rp: &Replay,
     sc: &Scenario,
     bump: &dyn Fn(f64) -> f64,
     z0: [f64; 4],
 ) -> Result<(Terminal, [f64; 4], usize), String> {
+    // The perturbed and re-targeted alpha stays within the scenario's bounds (clamped): the
+    // comparison is among feasible controls (an offset would otherwise lift a bound arc above
+    // its bound and gain weight no feasible control can).
+    let lo = sc.constraints.alpha_min_deg.map_or(f64::NEG_INFINITY, |a| a / DEG);
+    let hi = sc.constraints.alpha_max_deg.map_or(f64::INFINITY, |a| a / DEG);
     let ctl = |z: &[f64; 4]| {
         let z = *z;
         move |tau: f64| {
             let (a, r) = rp.control(tau, Interp::Cubic);
-            (a + z[1] + z[2] * tau + bump(tau), r + z[3])
+            ((a + z[1] + z[2] * tau + bump(tau)).clamp(lo, hi), r + z[3])
         }
     };
     // Residual in comparable units: ft, ft/s, and 1e-4 deg for the angles.
