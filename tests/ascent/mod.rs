@@ -827,8 +827,14 @@ pub(crate) fn retarget(
     // The perturbed and re-targeted alpha stays within the scenario's bounds (clamped): the
     // comparison is among feasible controls (an offset would otherwise lift a bound arc above
     // its bound and gain weight no feasible control can).
-    let lo = sc.constraints.alpha_min_deg.map_or(f64::NEG_INFINITY, |a| a / DEG);
-    let hi = sc.constraints.alpha_max_deg.map_or(f64::INFINITY, |a| a / DEG);
+    let lo = sc
+        .constraints
+        .alpha_min_deg
+        .map_or(f64::NEG_INFINITY, |a| a / DEG);
+    let hi = sc
+        .constraints
+        .alpha_max_deg
+        .map_or(f64::INFINITY, |a| a / DEG);
     let ctl = |z: &[f64; 4]| {
         let z = *z;
         move |tau: f64| {

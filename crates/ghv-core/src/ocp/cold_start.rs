@@ -260,6 +260,12 @@ pub struct ColdStartSettings {
     pub atlas_tries: usize,
     /// Cap on Newton iterations of each atlas try (within the whole budget).
     pub atlas_newton_iterations: usize,
+    /// Step halvings per Newton iteration of an atlas try's continuation steps (the stored
+    /// seed's paths and the chain keep `continuation.newton.max_halvings`). A step whose
+    /// Newton iterates need a shorter line-search step than 2^-2 is rejected (halved) at once:
+    /// a failing continuation step used to spend 3 iterations and ~27 residual sweeps; over the
+    /// envelope test's 40 draws the cold solves take 38 % less time (README, session 15).
+    pub atlas_max_halvings: usize,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -277,6 +283,7 @@ impl Default for ColdStartSettings {
             max_newton_iterations: 5_000,
             atlas_tries: 8,
             atlas_newton_iterations: 200,
+            atlas_max_halvings: 2,
             continuation: ContinuationSettings::default(),
         }
     }

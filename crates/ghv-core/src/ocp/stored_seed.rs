@@ -243,6 +243,7 @@ where
             break;
         }
         let cap = left.min(pb.settings.atlas_newton_iterations);
+        let atlas_halvings = pb.settings.atlas_max_halvings;
         let mut sub = pb.reborrow();
         if map.symmetry.mirrored {
             sub.models = Models {
@@ -252,6 +253,8 @@ where
         }
         sub.goal = image_goal;
         sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
+        let newton = &mut sub.settings.continuation.newton;
+        newton.max_halvings = newton.max_halvings.min(atlas_halvings);
         let e = &atlas[k];
         let att = continue_from_entry(
             ws,
