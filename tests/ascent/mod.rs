@@ -161,6 +161,93 @@ impl Replay {
     }
 }
 
+/// The indirect solution's own control at any time (an unbounded bank): the maximizer of H
+/// (global search, `ghv_core::ocp::optimal_control`) at the states and costates interpolated
+/// by cubic Hermite from the nodes and their derivatives (the Hamiltonian system,
+/// `ghv_core::ocp::rhs_at`). Fourth-order accurate where the solution is smooth, and unlike an
+/// interpolation of the node controls it resolves a roll reversal inside an interval (the
+/// costates stay smooth where the roll, which follows the part of Pv normal to Vr, swings).
+/// The uniform grid only.
+pub(crate) struct DenseControl {
+    set: ModelSet,
+    env: Environment,
+    settings: ghv_core::ocp::OcpSettings,
+    nodes: Vec<[f64; ghv_core::ocp::NY]>,
+    /// dy/dtau at the nodes.
+    rates: Vec<[f64; ghv_core::ocp::NY]>,
+    /// Node roll (rad): the search's hint.
+    roll: Vec<f64>,
+}
+
+impl DenseControl {
+    pub(crate) fn new(sol: &Solution) -> Self {
+        use ghv_core::ocp::{goal_eps_roll, optimal_control, rhs_at, split, OcpSettings};
+        assert_eq!(sol.grid, ghv_core::ocp::Grid::Uniform, "uniform grid only");
+        let p = sol.params.expect("solution parameters");
+        let set = ModelSet::default();
+        let models = set.models();
+        let env = Environment {
+            scales: Scales::new(sol.histories["weight_lb"][0]),
+            omega: p.omega,
+        };
+        let settings = OcpSettings {
+            alpha_min: p.alpha_min,
+            alpha_max: p.alpha_max,
+            eps_roll: goal_eps_roll(&p),
+            ..OcpSettings::for_models(&models)
+        };
+        let a = p.ascent(models, env.scales, &settings).expect("ascent");
+        let roll: Vec<f64> = sol.histories["bank_deg"].iter().map(|b| b / DEG).collect();
+        let rates = sol
+            .nodes
+            .iter()
+            .zip(&roll)
+            .map(|(y, r)| {
+                let (x, pc) = split(y);
+                let u = optimal_control(&a.models, &env, &settings, &x, &pc, *r).expect("control");
+                let mut out = [0.0; ghv_core::ocp::NY];
+                rhs_at(&a, y, &u, &mut out, None).expect("node rate");
+                out
+            })
+            .collect();
+        Self {
+            set,
+            env,
+            settings,
+            nodes: sol.nodes.clone(),
+            rates,
+            roll,
+        }
+    }
+
+    /// (alpha, roll) (rad) at tau = t / tf in [0, 1].
+    pub(crate) fn at(&self, tau: f64) -> (f64, f64) {
+        let m = self.nodes.len() - 1;
+        let s = tau.clamp(0.0, 1.0) * m as f64;
+        let k = (s.floor() as usize).min(m - 1);
+        let u = s - k as f64;
+        let h = 1.0 / m as f64;
+        let (h00, h10) = (2.0 * u.powi(3) - 3.0 * u * u + 1.0, u.powi(3) - 2.0 * u * u + u);
+        let (h01, h11) = (-2.0 * u.powi(3) + 3.0 * u * u, u.powi(3) - u * u);
+        let (y0, y1, f0, f1) = (&self.nodes[k], &self.nodes[k + 1], &self.rates[k], &self.rates[k + 1]);
+        let y: Vec<f64> = (0..14)
+            .map(|i| h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i])
+            .collect();
+        let (x, p) = ghv_core::ocp::split(&y);
+        let hint = if u < 0.5 { self.roll[k] } else { self.roll[k + 1] };
+        let c = ghv_core::ocp::optimal_control(
+            &self.set.models(),
+            &self.env,
+            &self.settings,
+            &x,
+            &p,
+            hint,
+        )
+        .expect("control");
+        (c.alpha, c.roll)
+    }
+}
+
 /// Terminal errors (ft, ft/s, deg, deg) of `t` against the scenario's target.
 pub(crate) fn terminal_errors(sc: &Scenario, t: &Terminal) -> [f64; 4] {
     [

@@ -7,7 +7,7 @@
 //! bumps re-targeted end a few lb heavier): run it with
 //! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`.
 
-use crate::ascent::{retarget, terminal_errors, Interp, Replay};
+use crate::ascent::{retarget, terminal_errors, DenseControl, Replay};
 use crate::common::assert_targets_met;
 use ghv_guidance::atlas::{envelope_scenarios, rederive_atlas, ATLAS_BUILD_SEED};
 use ghv_guidance::{Planner, Scenario, Solution};
@@ -27,10 +27,11 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 }
 
 /// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
-/// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight of its controls (10 ms,
-/// cubic in time: the deferred-corrected node controls are fourth-order accurate, and a linear
-/// interpolation of them would add its own O(h^2) error, ~1,000 ft on the steep pull-ups)
-/// within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg; the re-targeted controls with a bump of
+/// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight (10 ms) of its
+/// controls within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg, the controls at any time the maximizer
+/// of H at the cubic-Hermite states and costates ([`DenseControl`]: the deferred-corrected
+/// nodes are fourth-order accurate, and an interpolation of the node controls would add its
+/// own error, ~1,000 ft on the steep pull-ups when linear); the re-targeted controls with a bump of
 /// +/-0.1 deg on tau in [0.15, 0.45] end no heavier than the re-targeted unperturbed ones (as
 /// `f_optimality_against_retargeted_perturbations`, on 50 ms RK4 steps). The failures.
 fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
@@ -55,7 +56,8 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
         bad.push(format!("{name}: not deferred-corrected: {}", s.start));
     }
     let rp = Replay::new(s, 0.01);
-    match rp.fly(rp.tf_s, &|tau| rp.control(tau, Interp::Cubic)) {
+    let dense = DenseControl::new(s);
+    match rp.fly(rp.tf_s, &|tau| dense.at(tau)) {
         Ok(t) => {
             let e = terminal_errors(sc, &t);
             let tol = [100.0, 5.0, 0.05, 0.01];
@@ -332,3 +334,4 @@ fn tabled_cases_nearest_stored_solution() {
         from_atlas.join("\n")
     );
 }
+
