@@ -305,6 +305,8 @@ fn scenario_help(simulate: bool) -> String {
         &[
             format!("nodes (grid intervals M, {})", d.solver.intervals()),
             "max_nodes (the finest grid a cold solve may refine to, 2 x nodes)".into(),
+            "deferred_correction (false: true lifts the solution to fourth order on its grid)"
+                .into(),
         ],
     );
     let (g, tr, to) = (&d.guidance, &d.truth, &d.tolerance);

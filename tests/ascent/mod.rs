@@ -227,14 +227,26 @@ impl DenseControl {
         let k = (s.floor() as usize).min(m - 1);
         let u = s - k as f64;
         let h = 1.0 / m as f64;
-        let (h00, h10) = (2.0 * u.powi(3) - 3.0 * u * u + 1.0, u.powi(3) - 2.0 * u * u + u);
+        let (h00, h10) = (
+            2.0 * u.powi(3) - 3.0 * u * u + 1.0,
+            u.powi(3) - 2.0 * u * u + u,
+        );
         let (h01, h11) = (-2.0 * u.powi(3) + 3.0 * u * u, u.powi(3) - u * u);
-        let (y0, y1, f0, f1) = (&self.nodes[k], &self.nodes[k + 1], &self.rates[k], &self.rates[k + 1]);
+        let (y0, y1, f0, f1) = (
+            &self.nodes[k],
+            &self.nodes[k + 1],
+            &self.rates[k],
+            &self.rates[k + 1],
+        );
         let y: Vec<f64> = (0..14)
             .map(|i| h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i])
             .collect();
         let (x, p) = ghv_core::ocp::split(&y);
-        let hint = if u < 0.5 { self.roll[k] } else { self.roll[k + 1] };
+        let hint = if u < 0.5 {
+            self.roll[k]
+        } else {
+            self.roll[k + 1]
+        };
         let c = ghv_core::ocp::optimal_control(
             &self.set.models(),
             &self.env,

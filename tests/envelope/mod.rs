@@ -335,3 +335,34 @@ fn tabled_cases_nearest_stored_solution() {
     );
 }
 
+#[test]
+#[ignore]
+fn tmp_dense_probe() {
+    let scenarios = envelope_scenarios(ENVELOPE_SEED, 40);
+    let only: Vec<usize> = std::env::var("PROBE_K")
+        .unwrap()
+        .split(',')
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    let m: usize = std::env::var("PROBE_M")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100);
+    let mut planner = Planner::new();
+    for (k, sc) in scenarios.iter().enumerate() {
+        if !only.contains(&k) {
+            continue;
+        }
+        let mut sc = sc.clone();
+        sc.solver.deferred_correction = Some(true);
+        sc.solver.nodes = Some(m);
+        let s = planner.solve(&sc, None).unwrap();
+        let rp = Replay::new(&s, 0.01);
+        let d = DenseControl::new(&s);
+        let e2 = terminal_errors(&sc, &rp.fly(rp.tf_s, &|tau| d.at(tau)).unwrap());
+        eprintln!(
+            "{k}: M {} W {:.2} dense {:.0} ft {:.2} ft/s {:.3} {:.4} {}",
+            s.intervals, s.final_weight_lb, e2[0], e2[1], e2[2], e2[3], s.corrected
+        );
+    }
+}
