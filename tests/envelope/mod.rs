@@ -3,8 +3,9 @@
 //! re-derived from its parents. Both are `#[ignore]`d (minutes in release); `.ci/run` runs the
 //! re-derivation, and skips `gap_envelope_cold_start`, named `gap_` because it fails while the
 //! gap lasts (since session 14 every one of its 40 draws converges, but the optimality checks
-//! do not all pass: the RK4 re-flight of M = 100 controls misses by up to ~15,000 ft, and some
-//! bumps re-targeted end a few lb heavier): run it with
+//! do not all pass: since session 15, on the deferred-corrected solutions, the RK4 re-flight
+//! misses on 7 of 40, where a roll reversal inside an interval is not resolved or switches
+//! stay relaxed, and 5 re-targeted bumps end 0.03-0.8 lb heavier): run it with
 //! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`.
 
 use crate::ascent::{retarget, terminal_errors, DenseControl, Replay};
@@ -333,36 +334,4 @@ fn tabled_cases_nearest_stored_solution() {
         from_atlas.len(),
         from_atlas.join("\n")
     );
-}
-
-#[test]
-#[ignore]
-fn tmp_dense_probe() {
-    let scenarios = envelope_scenarios(ENVELOPE_SEED, 40);
-    let only: Vec<usize> = std::env::var("PROBE_K")
-        .unwrap()
-        .split(',')
-        .filter_map(|x| x.parse().ok())
-        .collect();
-    let m: usize = std::env::var("PROBE_M")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(100);
-    let mut planner = Planner::new();
-    for (k, sc) in scenarios.iter().enumerate() {
-        if !only.contains(&k) {
-            continue;
-        }
-        let mut sc = sc.clone();
-        sc.solver.deferred_correction = Some(true);
-        sc.solver.nodes = Some(m);
-        let s = planner.solve(&sc, None).unwrap();
-        let rp = Replay::new(&s, 0.01);
-        let d = DenseControl::new(&s);
-        let e2 = terminal_errors(&sc, &rp.fly(rp.tf_s, &|tau| d.at(tau)).unwrap());
-        eprintln!(
-            "{k}: M {} W {:.2} dense {:.0} ft {:.2} ft/s {:.3} {:.4} {}",
-            s.intervals, s.final_weight_lb, e2[0], e2[1], e2[2], e2[3], s.corrected
-        );
-    }
 }
