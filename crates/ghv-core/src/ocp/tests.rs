@@ -1201,3 +1201,57 @@ fn short_newton_steps_on_the_model_land_on_the_optimum() {
     // 20 (1e-5)^2: the error model's constant (|H'''| / (2 |H''|), up to 18 here) with room.
     assert!(worst <= 2e-9, "{worst:e}");
 }
+
+/// Deferred correction (`correction.rs`) on the nominal problem (calm air): the corrected final
+/// mass on M intervals is within a tenth of the midpoint solution's error of the Richardson
+/// extrapolation `(4 m_4M - m_2M) / 3` of the midpoint solutions on 2M and 4M intervals; a
+/// correction whose solve cannot converge (one Newton iteration allowed, the scaled retries
+/// included) leaves the midpoint solution and its controls bit for bit.
+#[test]
+fn deferred_correction_reaches_the_extrapolated_mass_or_restores_the_midpoint_solution() {
+    use super::seed::seed_params;
+    use super::{load_seed, AscentWorkspace};
+    let fx = Fixture::new();
+    let calm = WindTable::default();
+    let models = Models {
+        wind: &calm,
+        ..fx.models()
+    };
+    let scales = Scales::new(280_000.0);
+    let a = seed_params()
+        .ascent(models, scales, &OcpSettings::default())
+        .unwrap();
+    let m = 50;
+    let mut ws = AscentWorkspace::<201>::new_boxed();
+    let mut mass = |ws: &mut AscentWorkspace<201>, n: usize| {
+        load_seed(ws, n).unwrap();
+        let r = ws.solve(&a, &default_bvp_settings()).unwrap();
+        assert!(r.converged(), "M = {n}: {r:?}");
+        ws.nodes[n][6]
+    };
+    let (m2, m4) = (mass(&mut ws, 2 * m), mass(&mut ws, 4 * m));
+    let reference = (4.0 * m4 - m2) / 3.0;
+    let m1 = mass(&mut ws, m);
+    let (y0, c0) = (ws.nodes, ws.controls);
+    let stingy = crate::bvp::BvpSettings {
+        max_iterations: 1,
+        ..default_bvp_settings()
+    };
+    let r = ws.deferred_correction(&a, &stingy).unwrap();
+    assert!(!r.converged() && r.iterations <= 2, "{r:?}");
+    assert!(ws.nodes[..=m] == y0[..=m] && ws.controls[..=m] == c0[..=m]);
+    let r = ws.deferred_correction(&a, &default_bvp_settings()).unwrap();
+    assert!(r.converged() && r.iterations <= 5, "{r:?}");
+    let corrected = ws.nodes[m][6];
+    std::eprintln!(
+        "M = {m}: midpoint {m1:.9}, corrected {corrected:.9}, reference {reference:.9} (M = {} and {})",
+        2 * m,
+        4 * m
+    );
+    assert!(
+        (corrected - reference).abs() < 0.1 * (m1 - reference).abs(),
+        "corrected {:e} vs midpoint {:e} off the reference",
+        corrected - reference,
+        m1 - reference
+    );
+}
