@@ -1223,7 +1223,7 @@ fn deferred_correction_reaches_the_extrapolated_mass_or_restores_the_midpoint_so
         .unwrap();
     let m = 50;
     let mut ws = AscentWorkspace::<201>::new_boxed();
-    let mut mass = |ws: &mut AscentWorkspace<201>, n: usize| {
+    let mass = |ws: &mut AscentWorkspace<201>, n: usize| {
         load_seed(ws, n).unwrap();
         let r = ws.solve(&a, &default_bvp_settings()).unwrap();
         assert!(r.converged(), "M = {n}: {r:?}");
