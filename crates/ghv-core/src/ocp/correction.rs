@@ -72,14 +72,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         settings: &BvpSettings<NY>,
     ) -> Result<BvpReport, Error> {
         ascent.validate()?;
-        let m = self.m;
-        if m == 0 || m >= CAP {
-            return Err(Error::Capacity {
-                what: "ascent grid intervals",
-                needed: m,
-                capacity: CAP - 1,
-            });
-        }
+        let m = self.intervals_in_use()?;
         let mut a = *ascent;
         a.settings.control_search = ControlSearch::Global;
         let grid = self.grid;
@@ -111,8 +104,8 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         self.reference[..=m].copy_from_slice(&self.controls[..=m]);
         let mut r = self.corrected_solve(&a, settings)?;
         if !r.converged() {
-            // From Y0 again, with the correction scaled up in steps (in place: prev[1] holds
-            // the whole correction again after the last).
+            // From Y0 again, with the correction scaled up in steps (in place: after the last
+            // step prev[1] holds the whole correction again).
             let mut its = r.iterations;
             self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
             let mut theta_in = 1.0;

@@ -74,13 +74,8 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         &self.nodes[..=self.m]
     }
 
-    /// Newton solve of `ascent` from the current nodes (a warm start).
-    pub fn solve(
-        &mut self,
-        ascent: &Ascent<'_>,
-        settings: &BvpSettings<NY>,
-    ) -> Result<BvpReport, Error> {
-        ascent.validate()?;
+    /// The grid intervals M of the loaded solution, checked against the capacity.
+    pub(super) fn intervals_in_use(&self) -> Result<usize, Error> {
         let m = self.m;
         if m == 0 || m >= CAP {
             return Err(Error::Capacity {
@@ -89,6 +84,17 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                 capacity: CAP - 1,
             });
         }
+        Ok(m)
+    }
+
+    /// Newton solve of `ascent` from the current nodes (a warm start).
+    pub fn solve(
+        &mut self,
+        ascent: &Ascent<'_>,
+        settings: &BvpSettings<NY>,
+    ) -> Result<BvpReport, Error> {
+        ascent.validate()?;
+        let m = self.intervals_in_use()?;
         let mut prob = AscentProblem {
             ascent: *ascent,
             grid: self.grid,
