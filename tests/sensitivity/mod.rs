@@ -347,7 +347,7 @@ fn upright_55kft_table_7_1() {
         eprintln!(
             "[bank] 55,000 ft upright, M = {m}: W_f {:.1} lb, tf {:.2} s, {:.3} % lighter than \
              the rolled {:.1} lb ({:.2} s, max bank {:.1} deg, M = 200); re-flight miss {e:?} \
-             (rolled {free_miss:?}), weight {w_re:.1} lb; {} Newton iterations; {}",
+             (rolled {free_miss:?}), weight {w_re:.1} lb; {} Newton iterations; mix_eps {:e}; {}",
             s.final_weight_lb,
             s.final_time_s,
             100.0 * loss,
@@ -355,6 +355,20 @@ fn upright_55kft_table_7_1() {
             free.final_time_s,
             free.max_bank_deg,
             s.newton_iterations,
+            s.mix_eps,
+            s.start
+        );
+        // The relaxation the solution keeps is reported: on M = 100 five midpoints stay
+        // relaxed, on M = 200 none.
+        let kept = if m == 100 {
+            ghv_core::ocp::BANK_LIMIT_MIX_EPS
+        } else {
+            0.0
+        };
+        assert_eq!(
+            (s.mix_eps, s.corner_smoothing_m),
+            (kept, 0.0),
+            "{}",
             s.start
         );
         out.push((s.final_weight_lb, e));

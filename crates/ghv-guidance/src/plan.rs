@@ -219,6 +219,15 @@ pub struct Solution {
     /// did not converge (then the midpoint solution is returned and `start` says so).
     #[serde(default)]
     pub corrected: bool,
+    /// The relaxation of the switches between maxima of H that the solution keeps (0: exact
+    /// switches; `OcpSettings::mix_eps`: a cold solve's relaxed candidate, or a bank-limited
+    /// solve's smoothing; `start` says where).
+    #[serde(default)]
+    pub mix_eps: f64,
+    /// Half-width (geopotential m) over which the solution's US76 layer corners are rounded
+    /// (0: the standard exactly; a cold solve's corner-rounded candidate, `start` says so).
+    #[serde(default)]
+    pub corner_smoothing_m: f64,
     /// How the solve started: "warm", or "cold (...)" saying the path ("atlas:K": continued from
     /// entry K of the solution atlas, `ghv_core::ocp::atlas`) and the exact symmetry
     /// (rotation about the polar axis, hemisphere mirror) it went through.
@@ -862,6 +871,7 @@ impl Planner {
         }
         let mut sol = self.summarize(set, sc, goal, scales, m, &done.last, done.max_roll)?;
         sol.corrected = corrected;
+        sol.mix_eps = done.mix_eps;
         sol.sensitivities =
             sensitivities(&mut self.ws, set, sc, goal, &env, &settings, &sol.nodes)?;
         sol.newton_iterations = done.iterations;
@@ -1659,6 +1669,8 @@ impl Planner {
             newton_iterations: 0,
             continuation_steps: 0,
             corrected: false,
+            mix_eps: 0.0,
+            corner_smoothing_m: set.atmosphere.corner_smoothing_m,
             start: String::new(),
             solve_time_ms: 0.0,
             intervals: m,

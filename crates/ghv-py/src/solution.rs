@@ -103,6 +103,16 @@ impl Solution {
     fn corrected(&self) -> bool {
         self.inner.corrected
     }
+    /// The relaxation of the switches between maxima of H the solution keeps (0: exact).
+    #[getter]
+    fn mix_eps(&self) -> f64 {
+        self.inner.mix_eps
+    }
+    /// Half-width (m) over which the solution's US76 layer corners are rounded (0: exact).
+    #[getter]
+    fn corner_smoothing_m(&self) -> f64 {
+        self.inner.corner_smoothing_m
+    }
     /// How the solve started: "warm", or "cold (...)" saying which cold path it took.
     #[getter]
     fn start(&self) -> String {

@@ -31,6 +31,8 @@ SUMMARY = [
     "newton_iterations",
     "continuation_steps",
     "corrected",
+    "mix_eps",
+    "corner_smoothing_m",
     "start",
     "solve_time_ms",
     "intervals",
