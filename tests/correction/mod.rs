@@ -77,3 +77,44 @@ fn deferred_correction_reaches_the_fine_grid_weight_on_the_planar_pullup() {
     let tol = [100.0, 5.0, 0.05, 0.01];
     assert!((0..4).all(|i| e[i].abs() <= tol[i]), "re-flight miss {e:?}");
 }
+
+/// `Planner::control_law` (the maximizer of H at the cubic-Hermite states and costates): at
+/// the nodes it is the solution's node controls (its histories) to the control search's precision
+/// (1e-6 deg; the searches start from other hints), and the RK4
+/// re-flight (10 ms steps) of the deferred-corrected nominal solution flown with it meets the
+/// target within the envelope test's tolerances, closer than the node controls interpolated
+/// linearly or cubically.
+#[test]
+fn control_law_is_the_node_controls_at_the_nodes_and_re_flies_the_nominal() {
+    let mut sc = Scenario::nominal();
+    sc.solver.deferred_correction = Some(true);
+    let planner = &mut Planner::new();
+    let s = planner.solve(&sc, None).expect("nominal");
+    assert!(s.corrected);
+    let law = planner.control_law(&sc, &s).expect("control law");
+    let (t, a, b) = (
+        &s.histories["time_s"],
+        &s.histories["alpha_deg"],
+        &s.histories["bank_deg"],
+    );
+    for k in 0..t.len() {
+        let (alpha, roll) = law.at(t[k]).expect("node control");
+        assert_within!(alpha.to_degrees(), a[k], 1e-6, format!("alpha at node {k}"));
+        assert_within!(roll.to_degrees(), b[k], 1e-6, format!("bank at node {k}"));
+    }
+    assert!(law.at(f64::NAN).is_err());
+    let rp = Replay::new(&s, 0.01);
+    let miss = |ctl: &dyn Fn(f64) -> (f64, f64)| {
+        terminal_errors(&sc, &rp.fly(rp.tf_s, ctl).expect("re-flight"))
+    };
+    let e = miss(&|tau| law.at(tau * s.final_time_s).expect("control law"));
+    let lin = miss(&|tau| rp.control(tau, Interp::Linear));
+    let cub = miss(&|tau| rp.control(tau, Interp::Cubic));
+    eprintln!("nominal, corrected: RK4 re-flight miss, control law {e:?}; node controls linear {lin:?}, cubic {cub:?}");
+    let tol = [100.0, 5.0, 0.05, 0.01];
+    assert!((0..4).all(|i| e[i].abs() <= tol[i]), "re-flight miss {e:?}");
+    assert!(
+        e[0].abs() < lin[0].abs().min(cub[0].abs()),
+        "{e:?} {lin:?} {cub:?}"
+    );
+}

@@ -8,7 +8,7 @@
 //! stay relaxed, and 5 re-targeted bumps end 0.03-0.8 lb heavier): run it with
 //! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`.
 
-use crate::ascent::{retarget, terminal_errors, DenseControl, Replay};
+use crate::ascent::{retarget, terminal_errors, Replay};
 use crate::common::assert_targets_met;
 use ghv_guidance::atlas::{envelope_scenarios, rederive_atlas, ATLAS_BUILD_SEED};
 use ghv_guidance::{Planner, Scenario, Solution};
@@ -30,7 +30,7 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 /// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
 /// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight (10 ms) of its
 /// controls within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg, the controls at any time the maximizer
-/// of H at the cubic-Hermite states and costates ([`DenseControl`]: the deferred-corrected
+/// of H at the cubic-Hermite states and costates (`Planner::control_law`: the deferred-corrected
 /// nodes are fourth-order accurate, and an interpolation of the node controls would add its
 /// own error, ~1,000 ft on the steep pull-ups when linear); the re-targeted controls with a bump of
 /// +/-0.1 deg on tau in [0.15, 0.45] end no heavier than the re-targeted unperturbed ones (as
@@ -57,8 +57,15 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
         bad.push(format!("{name}: not deferred-corrected: {}", s.start));
     }
     let rp = Replay::new(s, 0.01);
-    let dense = DenseControl::new(s);
-    match rp.fly(rp.tf_s, &|tau| dense.at(tau)) {
+    let law = match Planner::new().control_law(sc, s) {
+        Ok(l) => l,
+        Err(e) => {
+            bad.push(format!("{name}: no control law: {e}"));
+            return bad;
+        }
+    };
+    let t_f = law.final_time_s();
+    match rp.fly(rp.tf_s, &|tau| law.at(tau * t_f).expect("control law")) {
         Ok(t) => {
             let e = terminal_errors(sc, &t);
             let tol = [100.0, 5.0, 0.05, 0.01];

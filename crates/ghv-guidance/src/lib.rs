@@ -17,6 +17,8 @@ pub mod atlas;
 pub mod campaign;
 pub mod config;
 #[cfg(feature = "std")]
+pub mod control_law;
+#[cfg(feature = "std")]
 pub mod csv;
 pub mod flight_plan;
 pub mod guidance;

@@ -842,12 +842,8 @@ impl Planner {
             omega: goal.omega,
         };
         let settings = OcpSettings {
-            alpha_min: goal.alpha_min,
-            alpha_max: goal.alpha_max,
-            eps_roll: goal_eps_roll(goal),
-            max_roll: done.max_roll,
             mix_eps: done.mix_eps,
-            ..OcpSettings::for_models(&set.models())
+            ..control_settings(goal, done.max_roll, &set.models())
         };
         let mut corrected = false;
         if sc.solver.deferred_correction == Some(true) {
@@ -1095,7 +1091,7 @@ impl Planner {
 
     /// The planner's models with the scenario's `[model]` factors applied (they multiply the
     /// planner's own, so a planner built for a perturbed model keeps it).
-    fn planning_models(&self, sc: &Scenario) -> Result<ModelSet, PlanError> {
+    pub(crate) fn planning_models(&self, sc: &Scenario) -> Result<ModelSet, PlanError> {
         let own = self.models.factors();
         let factors = crate::models::ModelFactors {
             density_factor: own.density_factor * sc.model.density_factor,
@@ -1555,13 +1551,7 @@ impl Planner {
         };
         // The same control definition as the solve (the planar roll regularization included),
         // so the node controls are the ones the solution was computed with.
-        let settings = OcpSettings {
-            alpha_min: goal.alpha_min,
-            alpha_max: goal.alpha_max,
-            eps_roll: goal_eps_roll(goal),
-            max_roll,
-            ..OcpSettings::for_models(&models)
-        };
+        let settings = control_settings(goal, max_roll, &models);
         let nodes: Vec<[f64; ghv_core::ocp::NY]> = self
             .ws
             .solution()
@@ -1682,6 +1672,23 @@ impl Planner {
             params: Some(*goal),
             grid: self.ws.grid,
         })
+    }
+}
+
+/// The control definition of a solution of `goal` (its alpha bounds, the planar roll
+/// regularization, the bank limit `max_roll`) on `models`: the settings its node controls and
+/// its control law ([`crate::control_law`]) are computed with.
+pub(crate) fn control_settings(
+    goal: &Params,
+    max_roll: f64,
+    models: &ghv_core::dynamics::Models<'_>,
+) -> OcpSettings {
+    OcpSettings {
+        alpha_min: goal.alpha_min,
+        alpha_max: goal.alpha_max,
+        eps_roll: goal_eps_roll(goal),
+        max_roll,
+        ..OcpSettings::for_models(models)
     }
 }
 

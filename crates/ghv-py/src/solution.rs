@@ -20,6 +20,9 @@ pub struct Solution {
     pub scenario: CoreScenario,
 }
 
+/// Two 1-D float64 arrays (`Solution.controls_at`).
+type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 #[pymethods]
 impl Solution {
     /// Scenario name.
@@ -186,6 +189,27 @@ impl Solution {
             d.set_item(k, PyArray1::from_slice(py, v))?;
         }
         Ok(d)
+    }
+
+    /// The solution's control law at `times_s` (seconds from the start, clamped to the flight):
+    /// the maximizer of H at the cubic-Hermite states and costates (`Planner::control_law`),
+    /// which resolves fast roll reversals between the nodes. Returns `(alpha_deg, bank_deg)`,
+    /// two 1-D float64 arrays. Raises `ConvergenceError`/`ValueError` for a non-finite time.
+    fn controls_at<'py>(&self, py: Python<'py>, times_s: Vec<f64>) -> PyResult<ArrayPair<'py>> {
+        let planner = Planner::new();
+        let law = planner
+            .control_law(&self.scenario, &self.inner)
+            .map_err(Error::from)?;
+        let (mut alpha, mut bank) = (Vec::with_capacity(times_s.len()), Vec::new());
+        for t in times_s {
+            let (a, r) = law.at(t).map_err(Error::from)?;
+            alpha.push(a.to_degrees());
+            bank.push(r.to_degrees());
+        }
+        Ok((
+            PyArray1::from_slice(py, &alpha),
+            PyArray1::from_slice(py, &bank),
+        ))
     }
 
     /// The solution as `ghv solve --json` prints it.

@@ -181,6 +181,24 @@ def test_deferred_correction_reaches_the_fine_grid_optimum(nominal):
     assert dc.to_dict()["corrected"] is True
 
 
+def test_controls_at_gives_the_node_controls_at_the_nodes(nominal):
+    """Solution.controls_at: the control law equals the node controls at the node times (to the
+    control search's precision) and lies between neighbouring node values at a midpoint of the
+    smooth climb; a non-finite time raises."""
+    h = nominal.histories
+    alpha, bank = nominal.controls_at(h["time_s"])
+    assert alpha.shape == bank.shape == h["time_s"].shape
+    np.testing.assert_allclose(alpha, h["alpha_deg"], atol=1e-6)
+    np.testing.assert_allclose(bank, h["bank_deg"], atol=1e-6)
+    k = 50
+    mid = 0.5 * (h["time_s"][k] + h["time_s"][k + 1])
+    a, _ = nominal.controls_at([mid])
+    lo, hi = sorted((h["alpha_deg"][k], h["alpha_deg"][k + 1]))
+    assert lo - 1e-3 <= a[0] <= hi + 1e-3
+    with pytest.raises((ValueError, ghv.ConvergenceError)):
+        nominal.controls_at([float("nan")])
+
+
 # A target the vehicle cannot reach from the nominal start: 25,000 ft/s (near orbital speed) is
 # beyond what the scramjet can give; the solve stalls after ~200 Newton iterations (~8 s).
 UNREACHABLE = dict(name="too fast", target_speed_ft_s=25_000.0)

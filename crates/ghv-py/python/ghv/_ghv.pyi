@@ -1,7 +1,7 @@
 """Type stubs of the extension module ghv._ghv (Rust, pyo3)."""
 
 import os
-from typing import Any, Dict, Iterable, List, Optional, Tuple, Union
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -122,6 +122,10 @@ class Solution:
     def scenario(self) -> Scenario: ...
     @property
     def histories(self) -> Dict[str, _Array]: ...
+    def controls_at(self, times_s: Sequence[float]) -> Tuple[_Array, _Array]:
+        """The control law (alpha_deg, bank_deg) at the times (s): the maximizer of H at the
+        cubic-Hermite states and costates."""
+        ...
     def to_json(self) -> str: ...
     def to_dict(self) -> Dict[str, Any]: ...
     def to_csv(self, path: _Source) -> None: ...

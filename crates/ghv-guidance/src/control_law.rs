@@ -1,0 +1,119 @@
+//! A solution's control at any time: the maximizer of H (Eq. (4.21)-(4.22), the global search of
+//! `ghv_core::ocp::optimal_control`) at the states and costates interpolated between the nodes
+//! by cubic Hermite polynomials with the Hamiltonian system's own rates (`ghv_core::ocp::rhs_at`)
+//! as the end slopes.
+//!
+//! Why not the node controls interpolated: the costates are smooth where the optimal roll, which
+//! follows the part of Pv normal to Vr, turns fast (a roll reversal of 85 deg inside one 1.1 s
+//! interval on an envelope draw), and the interpolation of the states and costates is fourth
+//! order where the solution is (a deferred-corrected one: `[solver] deferred_correction`), where a
+//! linear interpolation of the node controls adds its own O(h^2) error (~1,000 ft at the end of a
+//! re-flight of a steep pull-up). The histories and the guidance's plan keep the node controls.
+
+use crate::models::ModelSet;
+use crate::plan::{control_settings, PlanError, Planner, Solution};
+use crate::scenario::Scenario;
+use ghv_core::dynamics::Environment;
+use ghv_core::ocp::{optimal_control, rhs_at, split, OcpSettings, NY};
+use ghv_core::units::Scales;
+
+/// The control law of one solution ([`Planner::control_law`]).
+pub struct ControlLaw {
+    set: ModelSet,
+    env: Environment,
+    settings: OcpSettings,
+    /// Node times (scaled, tau = t / tf in [0, 1]).
+    tau: Vec<f64>,
+    nodes: Vec<[f64; NY]>,
+    /// dy/dtau at the nodes.
+    rates: Vec<[f64; NY]>,
+    /// Node roll (rad), the search's hint.
+    roll: Vec<f64>,
+    /// Final time (s).
+    tf_s: f64,
+}
+
+impl ControlLaw {
+    /// The control (angle of attack, roll about the relative velocity; rad) at `time_s` seconds
+    /// from the start (clamped to the flight).
+    pub fn at(&self, time_s: f64) -> Result<(f64, f64), PlanError> {
+        ghv_core::Error::finite("control law time", time_s)?;
+        let tau = (time_s / self.tf_s).clamp(0.0, 1.0);
+        let m = self.nodes.len() - 1;
+        let k = self.tau.partition_point(|&t| t <= tau).clamp(1, m) - 1;
+        let h = self.tau[k + 1] - self.tau[k];
+        let u = (tau - self.tau[k]) / h;
+        let (u2, u3) = (u * u, u * u * u);
+        let (h00, h10) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u);
+        let (h01, h11) = (3.0 * u2 - 2.0 * u3, u3 - u2);
+        let (y0, y1) = (&self.nodes[k], &self.nodes[k + 1]);
+        let (f0, f1) = (&self.rates[k], &self.rates[k + 1]);
+        let y: [f64; 14] =
+            core::array::from_fn(|i| h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]);
+        let (x, p) = split(&y);
+        let hint = if u < 0.5 {
+            self.roll[k]
+        } else {
+            self.roll[k + 1]
+        };
+        let models = self.set.models();
+        let c = optimal_control(&models, &self.env, &self.settings, &x, &p, hint)?;
+        Ok((c.alpha, c.roll))
+    }
+
+    /// Final time of the solution (s).
+    pub fn final_time_s(&self) -> f64 {
+        self.tf_s
+    }
+}
+
+impl Planner {
+    /// The control law of `sol`, a solution of `sc` by this planner ([`ControlLaw`]): the same
+    /// models (the scenario's `[model]` factors, the layer corners `sol` keeps) and the same
+    /// control definition (alpha and bank bounds, the planar roll regularization) as the solve.
+    pub fn control_law(&self, sc: &Scenario, sol: &Solution) -> Result<ControlLaw, PlanError> {
+        let goal = sol.params.ok_or(ghv_core::Error::Invalid {
+            what: "a control law needs a solution of Planner::solve (its parameters)",
+        })?;
+        let mut set = self.planning_models(sc)?;
+        set.atmosphere.corner_smoothing_m = sol.corner_smoothing_m;
+        let max_roll = sc.constraints.max_roll()?;
+        let models = set.models();
+        let settings = control_settings(&goal, max_roll, &models);
+        let env = Environment {
+            scales: Scales::new(sc.initial.weight_lb),
+            omega: goal.omega,
+        };
+        let a = goal.ascent(models, env.scales, &settings)?;
+        let m = sol.nodes.len().saturating_sub(1);
+        if m == 0 || sol.histories.get("bank_deg").map(Vec::len) != Some(m + 1) {
+            return Err(ghv_core::Error::Invalid {
+                what: "a control law needs the solution's nodes and bank history",
+            }
+            .into());
+        }
+        let roll: Vec<f64> = sol.histories["bank_deg"]
+            .iter()
+            .map(|b| b / ghv_core::units::DEG)
+            .collect();
+        let mut rates = Vec::with_capacity(m + 1);
+        for (y, r) in sol.nodes.iter().zip(&roll) {
+            let (x, p) = split(y);
+            let u = optimal_control(&a.models, &env, &settings, &x, &p, *r)?;
+            let mut out = [0.0; NY];
+            rhs_at(&a, y, &u, &mut out, None)?;
+            rates.push(out);
+        }
+        let tau = (0..=m).map(|k| sol.grid.node_time(k, m)).collect();
+        Ok(ControlLaw {
+            set,
+            env,
+            settings,
+            tau,
+            nodes: sol.nodes.clone(),
+            rates,
+            roll,
+            tf_s: sol.final_time_s,
+        })
+    }
+}
