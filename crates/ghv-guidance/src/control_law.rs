@@ -1,7 +1,7 @@
-//! A solution's control at any time: the maximizer of H (Eq. (4.21)-(4.22), the global search of
-//! `ghv_core::ocp::optimal_control`) at the states and costates interpolated between the nodes
-//! by cubic Hermite polynomials with the Hamiltonian system's own rates (`ghv_core::ocp::rhs_at`)
-//! as the end slopes.
+//! A solution's control at any time: the maximizer of H (Eq. (4.4); the optimality condition
+//! Eq. (4.8), by the global search of `ghv_core::ocp::optimal_control`) at the states and
+//! costates interpolated between the nodes by cubic Hermite polynomials with the Hamiltonian
+//! system's own rates (`ghv_core::ocp::rhs_at`) as the end slopes.
 //!
 //! Why not the node controls interpolated: the costates are smooth where the optimal roll, which
 //! follows the part of Pv normal to Vr, turns fast (a roll reversal of 85 deg inside one 1.1 s
