@@ -408,7 +408,7 @@ fn planar_validation_scenario_parses() {
 
 /// Sec. 7.1.1: non-rotating Earth, 76,000 ft start; the default heading (the launch azimuth)
 /// puts the initial orbital plane at the target inclination, so the motion stays planar.
-const PLANAR_TOML: &str = r#"
+pub(crate) const PLANAR_TOML: &str = r#"
 name = "Sec. 7.1.1 planar validation"
 [initial]
 altitude_ft = 76000.0

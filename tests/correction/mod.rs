@@ -3,16 +3,8 @@
 //! Richardson extrapolation of uncorrected (midpoint-rule) solutions, and its controls re-fly
 //! (RK4) onto the target.
 
-use crate::ascent::{terminal_errors, Interp, Replay};
+use crate::ascent::{terminal_errors, Interp, Replay, PLANAR_TOML};
 use ghv_guidance::{Planner, Scenario, Solution};
-
-const PLANAR_TOML: &str = r#"
-name = "Sec. 7.1.1 planar validation"
-[initial]
-altitude_ft = 76000.0
-[earth]
-rotating = false
-"#;
 
 fn solve(planner: &mut Planner, m: usize, corrected: bool) -> Solution {
     let mut sc = Scenario::from_toml(PLANAR_TOML).expect("scenario");

@@ -4,6 +4,7 @@
 //! 200,000 ft targets converge at M = 100 without refining to M = 200. Measurements, run with
 //! `cargo test --release --test integration grid_ -- --ignored --nocapture`.
 
+use crate::ascent::PLANAR_TOML;
 use crate::common::scenario;
 use ghv_core::dynamics::{rk4_step, state_derivative, Control, Environment};
 use ghv_core::frames;
@@ -90,14 +91,6 @@ fn solve(sc: &Scenario, grid: Grid) -> (Result<Solution, PlanError>, f64) {
     let r = p.solve(sc, None);
     (r, t0.elapsed().as_secs_f64())
 }
-
-const PLANAR_TOML: &str = r#"
-name = "Sec. 7.1.1 planar validation"
-[initial]
-altitude_ft = 76000.0
-[earth]
-rotating = false
-"#;
 
 /// The steep planar pull-up (alpha 16.9 deg falling to ~5 deg in the first 11 s) at M = 100:
 /// RK4 re-flight miss and final weight per grid (uniform: ~720 ft, `tests/ascent` d).

@@ -1,7 +1,7 @@
 //! A solution's control at any time: the maximizer of H (Eq. (4.4); the optimality condition
 //! Eq. (4.8), by the global search of `ghv_core::ocp::optimal_control`) at the states and
 //! costates interpolated between the nodes by cubic Hermite polynomials with the Hamiltonian
-//! system's own rates (`ghv_core::ocp::rhs_at`) as the end slopes.
+//! system's own rates (`ghv_core::ocp::optimal_rhs`) as the end slopes.
 //!
 //! Why not the node controls interpolated: the costates are smooth where the optimal roll, which
 //! follows the part of Pv normal to Vr, turns fast (a roll reversal of 85 deg inside one 1.1 s
@@ -14,7 +14,7 @@ use crate::models::ModelSet;
 use crate::plan::{control_settings, PlanError, Planner, Solution};
 use crate::scenario::Scenario;
 use ghv_core::dynamics::Environment;
-use ghv_core::ocp::{optimal_control, rhs_at, split, OcpSettings, NY};
+use ghv_core::ocp::{optimal_control, optimal_rhs, split, OcpSettings, NY};
 use ghv_core::units::Scales;
 
 /// The control law of one solution ([`Planner::control_law`]).
@@ -98,11 +98,7 @@ impl Planner {
             .collect();
         let mut rates = Vec::with_capacity(m + 1);
         for (y, r) in sol.nodes.iter().zip(&roll) {
-            let (x, p) = split(y);
-            let u = optimal_control(&a.models, &env, &settings, &x, &p, *r)?;
-            let mut out = [0.0; NY];
-            rhs_at(&a, y, &u, &mut out, None)?;
-            rates.push(out);
+            rates.push(optimal_rhs(&a, y, *r)?.0);
         }
         let tau = (0..=m).map(|k| sol.grid.node_time(k, m)).collect();
         Ok(ControlLaw {

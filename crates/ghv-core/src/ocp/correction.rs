@@ -24,11 +24,11 @@
 //! ends of an alpha-bound arc) the estimate of that interval is O(h^2) only, which lowers the
 //! accuracy locally, not the convergence.
 
-use super::control::{optimal_control, wrap, ControlSolution};
+use super::control::{wrap, ControlSolution};
 use super::grid::Grid;
 use super::problem::AscentProblem;
 use super::workspace::AscentWorkspace;
-use super::{rhs_at, split, Ascent, ControlSearch, Node, NY};
+use super::{optimal_rhs, Ascent, ControlSearch, Node, NY};
 use crate::bvp::{BvpReport, BvpSettings};
 use crate::Error;
 
@@ -41,10 +41,7 @@ fn derivative(
     roll: f64,
 ) -> Result<(Node, ControlSolution), Error> {
     let ya: [f64; NY] = core::array::from_fn(|i| y[i]);
-    let (x, p) = split(&ya);
-    let sol = optimal_control(&a.models, &a.env, &a.settings, &x, &p, roll)?;
-    let mut out = [0.0; NY];
-    rhs_at(a, &ya, &sol, &mut out, None)?;
+    let (out, sol) = optimal_rhs(a, &ya, roll)?;
     let mut f = Node::from_column_slice(&out);
     if let Grid::Graded(_) = grid {
         f *= grid.rate(sigma);

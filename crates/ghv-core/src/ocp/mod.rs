@@ -22,7 +22,7 @@
 //!   search's `ControlSearchSettings`;
 //! - [`control`]: the optimal control at one point;
 //! - this file: the problem (`Target`, `Ascent`) and its derivatives (`point_derivs`,
-//!   `rhs_at`, `right_bc`);
+//!   `rhs_at`, `optimal_rhs`, `right_bc`);
 //! - [`guess`]: initial guesses from a constant-control flight;
 //! - `problem.rs`: the ascent as a `BvpProblem` (`AscentProblem`, the Newton settings);
 //! - `params.rs`: the scenario parameters a continuation moves between (`Params`);
@@ -365,6 +365,20 @@ pub fn split(y: &[f64]) -> ([f64; 7], [f64; 7]) {
         core::array::from_fn(|i| y[i]),
         core::array::from_fn(|i| y[7 + i]),
     )
+}
+
+/// [`rhs_at`] with the global optimal control at `y` ([`optimal_control`], roll hint `roll`):
+/// dy/dtau and that control (the deferred correction's and the control law's point rate).
+pub fn optimal_rhs(
+    a: &Ascent<'_>,
+    y: &[f64; NY],
+    roll: f64,
+) -> Result<([f64; NY], ControlSolution), Error> {
+    let (x, p) = split(y);
+    let sol = optimal_control(&a.models, &a.env, &a.settings, &x, &p, roll)?;
+    let mut out = [0.0; NY];
+    rhs_at(a, y, &sol, &mut out, None)?;
+    Ok((out, sol))
 }
 
 /// Right-hand side of the scaled BVP, dy/dtau = tf * (f, -dH/dx, 0...), at a point with the
