@@ -90,8 +90,12 @@ fn main() {
         times.push(ms);
         match r {
             Ok(s) => println!(
-                "{k:>3} yes {:>5} its {:>4} steps {ms:>8.1} ms {:>10.2} lb  [{near}]  {}",
-                s.newton_iterations, s.continuation_steps, s.final_weight_lb, s.start
+                "{k:>3} yes {:>5} its {:>4} steps {ms:>8.1} ms {:>10.2} lb  [{near}]  {} (solve {:.1} ms)",
+                s.newton_iterations,
+                s.continuation_steps,
+                s.final_weight_lb,
+                s.start,
+                s.solve_time_ms
             ),
             Err(e) => println!("{k:>3} no  {ms:>8.1} ms  [{near}]  {e}"),
         }

@@ -266,6 +266,13 @@ pub struct ColdStartSettings {
     /// a failing continuation step used to spend 3 iterations and ~27 residual sweeps; over the
     /// envelope test's 40 draws the cold solves take 38 % less time (README, session 15).
     pub atlas_max_halvings: usize,
+    /// [`ContinuationSettings::path_tol_residual`] of an atlas try's continuation (the stored
+    /// seed's paths and the chain keep `continuation`'s): its intermediate steps stop at
+    /// `max |E| <= 1e-4`, one Newton iteration short of the end's tolerance. Over the envelope
+    /// test's 40 draws: Newton iterations median 71 -> 54, sum 15,051 -> 13,092, every final
+    /// weight the same (README, session 16). The chain, tried with it, lost two tabled cases'
+    /// paths (its step control reads the iteration counts), so it keeps the exact steps.
+    pub atlas_path_tol_residual: f64,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -284,6 +291,7 @@ impl Default for ColdStartSettings {
             atlas_tries: 8,
             atlas_newton_iterations: 200,
             atlas_max_halvings: 2,
+            atlas_path_tol_residual: 1e-4,
             continuation: ContinuationSettings::default(),
         }
     }
@@ -314,6 +322,12 @@ impl ColdStartSettings {
                 what: "cold start max_newton_iterations must be at least 1",
             });
         }
+        Error::in_range(
+            "cold start atlas_path_tol_residual",
+            self.atlas_path_tol_residual,
+            0.0,
+            1.0,
+        )?;
         if self.atlas_tries > super::MAX_ATLAS_TRIES || self.atlas_newton_iterations == 0 {
             return Err(Error::Invalid {
                 what: "cold start atlas_tries must be at most MAX_ATLAS_TRIES (8) and atlas_newton_iterations at least 1",

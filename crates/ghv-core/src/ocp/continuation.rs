@@ -93,6 +93,11 @@ pub struct ContinuationSettings {
     /// Cap on Newton iterations over the whole continuation (a work budget, e.g. one guidance
     /// cycle's): the step that would exceed it gets only what is left, then the run stops.
     pub max_newton_iterations: usize,
+    /// A step short of the end (s < 1) is converged once `max |E|` is at most this (no step
+    /// test), when that is looser than `newton`'s tolerance (0: `newton`'s everywhere). An
+    /// intermediate solution only feeds the next step's predictor, whose own error is orders
+    /// larger; from 1e-4 one more iteration would reach about 1e-8. The end keeps `newton`'s.
+    pub path_tol_residual: f64,
     /// Newton settings of each step.
     pub newton: BvpSettings<NY>,
 }
@@ -108,6 +113,7 @@ impl Default for ContinuationSettings {
             leap_after: 3,
             local_fallback: true,
             max_newton_iterations: usize::MAX,
+            path_tol_residual: 0.0,
             newton: BvpSettings {
                 max_iterations: 15,
                 ..cold_bvp_settings()
@@ -148,6 +154,12 @@ impl ContinuationSettings {
                 what: "continuation max_newton_iterations must be at least 1",
             });
         }
+        Error::in_range(
+            "continuation path_tol_residual",
+            self.path_tol_residual,
+            0.0,
+            1.0,
+        )?;
         self.newton.validate()
     }
 }
@@ -199,6 +211,12 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             // The step actually taken: a failure at the clamped end halves that, not the
             // nominal step (which would retry the same s = 1 until it fell below 1 - s).
             ds = s_next - s;
+            let loose = s_next < 1.0 && cs.path_tol_residual > cs.newton.tol_residual;
+            (newton.tol_residual, newton.tol_step) = if loose {
+                (cs.path_tol_residual, 1e300)
+            } else {
+                (cs.newton.tol_residual, cs.newton.tol_step)
+            };
             // Predictor: secant through the last two solutions, else the current one.
             if s_prev.is_finite() {
                 let w = (s_next - s) / (s - s_prev);

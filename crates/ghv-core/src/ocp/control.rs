@@ -420,6 +420,59 @@ fn refine_on_branch(
     })
 }
 
+/// A trailing branch's scan best with a bound on H over its bracket (see [`trailing_bound`]).
+struct Trailing {
+    /// The scan's best point on the branch (its H the scanned value, the rest as refined).
+    sol: ControlSolution,
+    /// Twice the quadratic model's rise over the bracket above the scanned H: the model's own
+    /// rise (from H's slope and curvature there) with its truncation error as large again.
+    upper: f64,
+}
+
+/// The bound of [`Trailing`] for branch `br` from its best scanned point `best_k` (H =
+/// `best_h`): one jet there instead of a refinement. `None` if H is not finite there.
+fn trailing_bound(
+    hz: &HamiltonianAt<'_>,
+    br: &Branch,
+    best_k: usize,
+    best_h: f64,
+) -> Result<Option<Trailing>, Error> {
+    let s = hz.s;
+    let (lo, hi) = (s.alpha_min, s.alpha_max);
+    let n = s.search.scan_points.max(2);
+    let step = (hi - lo) / (n - 1) as f64;
+    let a = if best_k + 1 == n {
+        hi
+    } else {
+        lo + step * best_k as f64
+    };
+    let j = hz.jet_on(br, a)?;
+    let (g, c) = (j.g[0], j.h[0][0]);
+    // The largest rise of g d + c d^2 / 2 over |d| <= step.
+    let ends = libm::fabs(g) * step + 0.5 * c * step * step;
+    let rise = if c < 0.0 && libm::fabs(g) <= -c * step {
+        -0.5 * g * g / c
+    } else {
+        ends
+    };
+    let upper = best_h + 2.0 * libm::fmax(rise, 0.0);
+    if !(upper.is_finite() && j.v.is_finite()) {
+        return Ok(None);
+    }
+    Ok(Some(Trailing {
+        sol: ControlSolution {
+            alpha: a,
+            roll: br.roll,
+            h: best_h,
+            bound: 0,
+            h_aa: c,
+            roll_bound: 0,
+            ..ControlSolution::default()
+        },
+        upper,
+    }))
+}
+
 /// Joint ascent in (alpha, roll) from a branch's best point, for a regularized roll (with no
 /// roll regularization the branch roll is already optimal for every alpha). Monotone in H,
 /// projected on the alpha bounds, capped.
@@ -599,9 +652,21 @@ pub fn optimal_control(
     let (ra, fa) = clamp_roll(roll, s.max_roll);
     let (rb, fb) = clamp_roll(wrap(roll + PI), s.max_roll);
     let brs = [hz.branch(ra)?, hz.branch(rb)?];
-    let [(ka, ha), (kb, hb)] = scan_branches(&hz, &brs)?;
-    let mut a = refine_on_branch(&hz, &brs[0], ka, ha)?;
-    let mut b = refine_on_branch(&hz, &brs[1], kb, hb)?;
+    let scans = scan_branches(&hz, &brs)?;
+    // The scan's leading branch is refined; the other only where it can come within `margin`
+    // of it (a relaxed switch weighs maxima within 36 mix_eps): it rarely can, and its
+    // refinement was half the search's work. A regularized roll polishes both in 2-D.
+    let lead = usize::from(scans[1].1 > scans[0].1);
+    let mut sols = [ControlSolution::default(); 2];
+    sols[lead] = refine_on_branch(&hz, &brs[lead], scans[lead].0, scans[lead].1)?;
+    let other = 1 - lead;
+    let (ko, ho) = scans[other];
+    let margin = s.search.tie_tol * (1.0 + sols[lead].h.abs()) + 36.0 * s.mix_eps.max(0.0);
+    sols[other] = match trailing_bound(&hz, &brs[other], ko, ho)? {
+        Some(scan) if s.eps_roll == 0.0 && scan.upper < sols[lead].h - margin => scan.sol,
+        _ => refine_on_branch(&hz, &brs[other], ko, ho)?,
+    };
+    let [mut a, mut b] = sols;
     a.roll_bound = fa;
     b.roll_bound = fb;
     if s.eps_roll > 0.0 {

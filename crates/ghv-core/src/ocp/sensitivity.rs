@@ -29,7 +29,7 @@
 
 use super::problem::AscentProblem;
 use super::workspace::AscentWorkspace;
-use super::{split, Ascent, Node, Target, I_NU, I_TF, NY};
+use super::{split, Ascent, ControlSearch, Node, Target, I_NU, I_TF, NY};
 use crate::Error;
 
 /// d m_f / d (radius, speed, inclination, flight path) of the target, nondimensional: nu times
@@ -93,7 +93,7 @@ pub fn adjoint_integral<const K: usize>(
 
 impl<const CAP: usize> AscentWorkspace<CAP> {
     /// Assembles and factors the Jacobian of the solved problem `a` at the current nodes (the
-    /// last solution) for [`Self::linear_tf_step`].
+    /// last solution) for [`Self::linear_tf_step`]; the controls are left as `a`'s there.
     pub fn factor_linear_response(&mut self, a: &Ascent<'_>) -> Result<(), Error> {
         self.linear_response(a, true).map(|_| ())
     }
@@ -119,11 +119,22 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             });
         }
         let saved = self.controls;
+        // A moved problem's maximizers are the solution's moved continuously (the moves are
+        // small): the local search from the solution's controls finds them at a fraction of
+        // the global search's cost (22 residual sweeps per set of sensitivities).
+        let mut ascent = *a;
+        if !factor {
+            ascent.settings.control_search = ControlSearch::Local;
+        }
         let mut prob = AscentProblem {
-            ascent: *a,
+            ascent,
             grid: self.grid,
             controls: &mut self.controls[..=m],
-            reference: &self.reference[..=m],
+            reference: if factor {
+                &self.reference[..=m]
+            } else {
+                &saved[..=m]
+            },
             correction: None,
         };
         let nodes = &self.nodes[..=m];
@@ -134,7 +145,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         } else {
             self.bvp.chord_step(&mut prob, 0.0, 1.0, nodes)
         };
-        self.controls = saved;
+        if !factor || r.is_err() {
+            self.controls = saved;
+        }
         r?;
         self.bvp.step(0).map(|s| s[I_TF]).ok_or(Error::Invalid {
             what: "linear tf step: no Newton step",

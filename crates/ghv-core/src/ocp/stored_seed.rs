@@ -244,6 +244,7 @@ where
         }
         let cap = left.min(pb.settings.atlas_newton_iterations);
         let atlas_halvings = pb.settings.atlas_max_halvings;
+        let atlas_tol = pb.settings.atlas_path_tol_residual;
         let mut sub = pb.reborrow();
         if map.symmetry.mirrored {
             sub.models = Models {
@@ -255,6 +256,7 @@ where
         sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
         let newton = &mut sub.settings.continuation.newton;
         newton.max_halvings = newton.max_halvings.min(atlas_halvings);
+        sub.settings.continuation.path_tol_residual = atlas_tol;
         let e = &atlas[k];
         let att = continue_from_entry(
             ws,

@@ -589,6 +589,73 @@ fn continuation_iteration_budget_is_hit_on_purpose() {
     assert!(c.converged() && c.newton_iterations > 3, "{c:?}");
 }
 
+/// [`ContinuationSettings::path_tol_residual`]: the intermediate steps stop at the loose
+/// tolerance (each logged step short of the end at most it, some above the exact steps'), the
+/// end keeps Newton's, and the path reaches the same solution as with exact steps (to the
+/// Newton tolerance) in fewer iterations.
+#[test]
+fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
+    use super::seed::seed_params;
+    use super::{load_seed, AscentWorkspace, ContinuationSettings, Params};
+    let fx = Fixture::new();
+    let calm = WindTable::default();
+    let models = Models {
+        wind: &calm,
+        ..fx.models()
+    };
+    let scales = Scales::new(280_000.0);
+    let from = seed_params();
+    let mut goal = from;
+    goal.altitude = 80_000.0 / crate::units::R0_FT;
+    goal.target.speed = scales.speed(15_500.0);
+    let path =
+        |s: f64| Params::blend(&from, &goal, s).ascent(models, scales, &OcpSettings::default());
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    let exact = ContinuationSettings::default();
+    let loose = ContinuationSettings {
+        path_tol_residual: 1e-4,
+        ..exact
+    };
+    let mut runs = Vec::new();
+    for cs in [exact, loose] {
+        load_seed(&mut ws, 50).unwrap();
+        let mut steps = Vec::new();
+        let c = ws
+            .continuation(path, &cs, |s, r, _| {
+                if r.converged() {
+                    steps.push((s, r.residual));
+                }
+            })
+            .unwrap();
+        assert!(c.converged(), "{c:?}");
+        assert!(c.last.residual <= cs.newton.tol_residual, "{c:?}");
+        runs.push((c.newton_iterations, steps, ws.nodes[..=50].to_vec()));
+    }
+    let (its_exact, steps_exact, nodes_exact) = &runs[0];
+    let (its_loose, steps_loose, nodes_loose) = &runs[1];
+    let tight = exact.newton.tol_residual;
+    assert!(
+        steps_exact.iter().all(|&(_, r)| r <= tight),
+        "{steps_exact:?}"
+    );
+    let inner: Vec<_> = steps_loose.iter().filter(|&&(s, _)| s < 1.0).collect();
+    assert!(inner.iter().all(|&&(_, r)| r <= 1e-4), "{steps_loose:?}");
+    assert!(inner.iter().any(|&&(_, r)| r > tight), "{steps_loose:?}");
+    assert!(its_loose < its_exact, "{its_loose} vs {its_exact}");
+    let mut worst: f64 = 0.0;
+    for (a, b) in nodes_exact.iter().zip(nodes_loose) {
+        worst = worst.max((a - b).amax());
+    }
+    assert!(worst < 1e-7, "end solutions differ by {worst:e}");
+    // Out of range: refused.
+    let bad = ContinuationSettings {
+        path_tol_residual: -1.0,
+        ..exact
+    };
+    load_seed(&mut ws, 50).unwrap();
+    assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
+}
+
 /// The cold solve's total budget ([`ColdStartSettings::max_newton_iterations`]) bounds every
 /// path together (stored-seed paths, grid rungs, the chain): a goal that needs far more work
 /// stops within it, saying so.
