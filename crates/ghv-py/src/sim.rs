@@ -222,10 +222,7 @@ impl SimResult {
     /// winds; in open loop, the commands flown).
     #[getter]
     fn plan(&self) -> Solution {
-        Solution {
-            inner: Arc::clone(&self.plan),
-            scenario: self.scenario.clone(),
-        }
+        Solution::new(Arc::clone(&self.plan), self.scenario.clone())
     }
 
     /// Per-cycle re-plan records, a list of dicts (`time_s`, `status`, `iterations`, `attempt`,

@@ -2,13 +2,14 @@
 
 use crate::errors::{to_exception, value_error, Error};
 use crate::scenario::Scenario;
+use ghv_guidance::control_law::ControlLaw;
 use ghv_guidance::{PlanError, Planner, Scenario as CoreScenario, Solution as CoreSolution};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A solved fuel-optimal ascent: the summary of `ghv solve --json`, the node histories and what
 /// a warm start needs.
@@ -18,6 +19,30 @@ pub struct Solution {
     pub inner: Arc<CoreSolution>,
     /// The scenario solved.
     pub scenario: CoreScenario,
+    /// The control law, built by the first `controls_at` (100 control searches and the rates
+    /// at the nodes) and kept for the calls after it.
+    law: OnceLock<ControlLaw>,
+}
+
+impl Solution {
+    /// The Python object of `inner`, a solution of `scenario`.
+    pub fn new(inner: Arc<CoreSolution>, scenario: CoreScenario) -> Self {
+        Self {
+            inner,
+            scenario,
+            law: OnceLock::new(),
+        }
+    }
+
+    /// The control law, built on first use.
+    fn law(&self) -> Result<&ControlLaw, Error> {
+        if let Some(law) = self.law.get() {
+            return Ok(law);
+        }
+        let law = Planner::new().control_law(&self.scenario, &self.inner)?;
+        // Another thread may have set it meanwhile: either is the same law.
+        Ok(self.law.get_or_init(|| law))
+    }
 }
 
 /// Two 1-D float64 arrays (`Solution.controls_at`).
@@ -195,11 +220,9 @@ impl Solution {
     /// the maximizer of H at the cubic-Hermite states and costates (`Planner::control_law`),
     /// which resolves fast roll reversals between the nodes. Returns `(alpha_deg, bank_deg)`,
     /// two 1-D float64 arrays. Raises `ConvergenceError`/`ValueError` for a non-finite time.
+    /// The law is built by the first call and kept.
     fn controls_at<'py>(&self, py: Python<'py>, times_s: Vec<f64>) -> PyResult<ArrayPair<'py>> {
-        let planner = Planner::new();
-        let law = planner
-            .control_law(&self.scenario, &self.inner)
-            .map_err(Error::from)?;
+        let law = self.law()?;
         let (mut alpha, mut bank) = (Vec::with_capacity(times_s.len()), Vec::new());
         for t in times_s {
             let (a, r) = law.at(t).map_err(Error::from)?;
@@ -301,10 +324,7 @@ pub fn solve(
         }
     });
     let sol = result.map_err(Error::from)?;
-    Ok(Solution {
-        inner: Arc::new(sol),
-        scenario: sc,
-    })
+    Ok(Solution::new(Arc::new(sol), sc))
 }
 
 /// Solves many scenarios in parallel on Rust threads (one planner each), for sweeps.
@@ -334,12 +354,9 @@ pub fn solve_many(
     list.into_iter()
         .zip(results)
         .map(|(sc, r)| match r {
-            Ok(sol) => Solution {
-                inner: Arc::new(sol),
-                scenario: sc,
-            }
-            .into_pyobject(py)
-            .map(|b| b.into_any().unbind()),
+            Ok(sol) => Solution::new(Arc::new(sol), sc)
+                .into_pyobject(py)
+                .map(|b| b.into_any().unbind()),
             Err(e) => Ok(to_exception(py, Error::from(e))),
         })
         .collect()

@@ -184,10 +184,14 @@ def test_deferred_correction_reaches_the_fine_grid_optimum(nominal):
 def test_controls_at_gives_the_node_controls_at_the_nodes(nominal):
     """Solution.controls_at: the control law equals the node controls at the node times (to the
     control search's precision) and lies between neighbouring node values at a midpoint of the
-    smooth climb; a non-finite time raises."""
+    smooth climb; the law built by the first call serves the later ones (the same values); a
+    non-finite time raises."""
     h = nominal.histories
     alpha, bank = nominal.controls_at(h["time_s"])
     assert alpha.shape == bank.shape == h["time_s"].shape
+    again = nominal.controls_at(h["time_s"][::-1])
+    np.testing.assert_array_equal(again[0][::-1], alpha)
+    np.testing.assert_array_equal(again[1][::-1], bank)
     np.testing.assert_allclose(alpha, h["alpha_deg"], atol=1e-6)
     np.testing.assert_allclose(bank, h["bank_deg"], atol=1e-6)
     k = 50

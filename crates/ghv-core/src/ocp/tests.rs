@@ -19,6 +19,13 @@ struct Fixture {
 }
 
 impl Fixture {
+    /// The fixture without wind.
+    fn calm() -> Self {
+        Self {
+            wind: WindTable::default(),
+            ..Self::new()
+        }
+    }
     fn new() -> Self {
         Self {
             atm: Us76::default(),
@@ -552,23 +559,24 @@ fn stored_seed_is_what_the_chain_produces() {
     );
 }
 
+/// The stored seed's parameters, and the same from 80,000 ft (a short continuation path).
+fn seed_from_80kft() -> (super::Params, super::Params) {
+    let from = super::seed::seed_params();
+    let mut goal = from;
+    goal.altitude = 80_000.0 / crate::units::R0_FT;
+    (from, goal)
+}
+
 /// The continuation's work budget is a hard cap: with `max_newton_iterations = 3` a path that
 /// needs more stops within 3 iterations (not converged, the last converged solution kept);
 /// without the cap the same path converges.
 #[test]
 fn continuation_iteration_budget_is_hit_on_purpose() {
-    use super::seed::seed_params;
     use super::{load_seed, AscentWorkspace, ContinuationSettings, Params};
-    let fx = Fixture::new();
-    let calm = WindTable::default();
-    let models = Models {
-        wind: &calm,
-        ..fx.models()
-    };
+    let fx = Fixture::calm();
+    let models = fx.models();
     let scales = Scales::new(280_000.0);
-    let from = seed_params();
-    let mut goal = from;
-    goal.altitude = 80_000.0 / crate::units::R0_FT;
+    let (from, goal) = seed_from_80kft();
     let path =
         |s: f64| Params::blend(&from, &goal, s).ascent(models, scales, &OcpSettings::default());
     let mut ws = AscentWorkspace::<101>::new_boxed();
@@ -595,18 +603,11 @@ fn continuation_iteration_budget_is_hit_on_purpose() {
 /// Newton tolerance) in fewer iterations.
 #[test]
 fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
-    use super::seed::seed_params;
     use super::{load_seed, AscentWorkspace, ContinuationSettings, Params};
-    let fx = Fixture::new();
-    let calm = WindTable::default();
-    let models = Models {
-        wind: &calm,
-        ..fx.models()
-    };
+    let fx = Fixture::calm();
+    let models = fx.models();
     let scales = Scales::new(280_000.0);
-    let from = seed_params();
-    let mut goal = from;
-    goal.altitude = 80_000.0 / crate::units::R0_FT;
+    let (from, mut goal) = seed_from_80kft();
     goal.target.speed = scales.speed(15_500.0);
     let path =
         |s: f64| Params::blend(&from, &goal, s).ascent(models, scales, &OcpSettings::default());
