@@ -273,6 +273,12 @@ pub struct ColdStartSettings {
     /// weight the same (README, session 16). The chain, tried with it, lost two tabled cases'
     /// paths (its step control reads the iteration counts), so it keeps the exact steps.
     pub atlas_path_tol_residual: f64,
+    /// [`ContinuationSettings::predictor_fraction`] of an atlas try's continuation (the stored
+    /// seed's paths and the chain keep `continuation`'s). Over four seeds of 40 envelope draws:
+    /// Newton iterations median 61 -> 55, 65 -> 56, 65 -> 60, 110 -> 82, sums 13,830 ->
+    /// 13,164, 8,162 -> 6,514, 10,687 <- 9,223 (seed 99: two draws' first tries no longer
+    /// converge), 17,805 -> 16,423; the same final weights but one (README, session 16).
+    pub atlas_predictor_fraction: f64,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -292,6 +298,7 @@ impl Default for ColdStartSettings {
             atlas_newton_iterations: 200,
             atlas_max_halvings: 2,
             atlas_path_tol_residual: 1e-4,
+            atlas_predictor_fraction: 0.6,
             continuation: ContinuationSettings::default(),
         }
     }
@@ -325,6 +332,12 @@ impl ColdStartSettings {
         Error::in_range(
             "cold start atlas_path_tol_residual",
             self.atlas_path_tol_residual,
+            0.0,
+            1.0,
+        )?;
+        Error::in_range(
+            "cold start atlas_predictor_fraction",
+            self.atlas_predictor_fraction,
             0.0,
             1.0,
         )?;

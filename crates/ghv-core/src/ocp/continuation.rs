@@ -98,6 +98,12 @@ pub struct ContinuationSettings {
     /// intermediate solution only feeds the next step's predictor, whose own error is orders
     /// larger; from 1e-4 one more iteration would reach about 1e-8. The end keeps `newton`'s.
     pub path_tol_residual: f64,
+    /// Predictor-residual step control (0: off): once a step has failed with its predictor
+    /// leaving `max |E|` at `r_bad`, an easy step doubles only as far as the secant predictor's
+    /// O(ds^2) error keeps the next predictor residual below this fraction of `r_bad` (at least
+    /// the same step again; `r_bad` fades 1.2x per success). Without it a step that fails after
+    /// doubling is halved, succeeds, doubles and fails again (envelope draw 2: 25 times).
+    pub predictor_fraction: f64,
     /// Newton settings of each step.
     pub newton: BvpSettings<NY>,
 }
@@ -114,6 +120,7 @@ impl Default for ContinuationSettings {
             local_fallback: true,
             max_newton_iterations: usize::MAX,
             path_tol_residual: 0.0,
+            predictor_fraction: 0.0,
             newton: BvpSettings {
                 max_iterations: 15,
                 ..cold_bvp_settings()
@@ -139,6 +146,12 @@ impl ContinuationSettings {
             1.0,
         )?;
         Error::in_range("continuation max_step", self.max_step, self.min_step, 1.0)?;
+        Error::in_range(
+            "continuation predictor_fraction",
+            self.predictor_fraction,
+            0.0,
+            1.0,
+        )?;
         if self.max_steps == 0 || self.max_steps > 100_000 {
             return Err(Error::Invalid {
                 what: "continuation max_steps must be 1..=100000",
@@ -198,6 +211,8 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let mut leaped = false;
         self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
         let mut newton = cs.newton;
+        // The smallest predictor residual of a failed step (fading), for `predictor_fraction`.
+        let mut r_bad = f64::INFINITY;
         for _ in 0..cs.max_steps {
             let left = cs
                 .max_newton_iterations
@@ -254,11 +269,22 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                 fails_in_row = 0;
                 leaped = false;
                 if r.iterations <= cs.easy_iterations {
-                    ds = (2.0 * ds).min(cs.max_step);
+                    let mut grow = 2.0;
+                    let r0 = r.history().first().copied().unwrap_or(0.0);
+                    if cs.predictor_fraction > 0.0 && r_bad.is_finite() && r0 > 0.0 {
+                        // The predictor's residual grows as ds^2.
+                        let room = libm::sqrt(cs.predictor_fraction * r_bad / r0);
+                        grow = libm::fmax(libm::fmin(grow, room), 1.0);
+                    }
+                    ds = (grow * ds).min(cs.max_step);
                 }
+                r_bad *= 1.2;
             } else {
                 rep.failures += 1;
                 fails_in_row += 1;
+                if let Some(&r0) = r.history().first() {
+                    r_bad = libm::fmin(r_bad, r0);
+                }
                 if fails_in_row == cs.leap_after && !leaped {
                     leaped = true;
                     ds = (4.0 * ds_good).min(cs.max_step.max(ds_good));

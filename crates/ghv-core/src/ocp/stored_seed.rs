@@ -245,6 +245,7 @@ where
         let cap = left.min(pb.settings.atlas_newton_iterations);
         let atlas_halvings = pb.settings.atlas_max_halvings;
         let atlas_tol = pb.settings.atlas_path_tol_residual;
+        let atlas_fraction = pb.settings.atlas_predictor_fraction;
         let mut sub = pb.reborrow();
         if map.symmetry.mirrored {
             sub.models = Models {
@@ -257,6 +258,7 @@ where
         let newton = &mut sub.settings.continuation.newton;
         newton.max_halvings = newton.max_halvings.min(atlas_halvings);
         sub.settings.continuation.path_tol_residual = atlas_tol;
+        sub.settings.continuation.predictor_fraction = atlas_fraction;
         let e = &atlas[k];
         let att = continue_from_entry(
             ws,

@@ -657,6 +657,54 @@ fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
     assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
 }
 
+/// [`ContinuationSettings::predictor_fraction`]: on a path whose first long steps fail, the
+/// predictor-residual step control takes other steps (more here: a heuristic, measured on the
+/// envelope draws) to the same solution as the plain doubling (to the Newton tolerance); out
+/// of range it is refused.
+#[test]
+fn continuation_predictor_step_control_reaches_the_same_solution() {
+    use super::{load_seed, AscentWorkspace, ContinuationSettings, Params};
+    let fx = Fixture::calm();
+    let models = fx.models();
+    let scales = Scales::new(280_000.0);
+    let (from, mut goal) = seed_from_80kft();
+    goal.target.speed = scales.speed(15_500.0);
+    goal.target.radius = 1.0 + 160_000.0 / R0_FT;
+    let path =
+        |s: f64| Params::blend(&from, &goal, s).ascent(models, scales, &OcpSettings::default());
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    let plain = ContinuationSettings {
+        first_step: 0.5,
+        ..Default::default()
+    };
+    let mut ends = Vec::new();
+    for fraction in [0.0, 0.6] {
+        let cs = ContinuationSettings {
+            predictor_fraction: fraction,
+            ..plain
+        };
+        load_seed(&mut ws, 50).unwrap();
+        let c = ws.continuation(path, &cs, |_, _, _| {}).unwrap();
+        assert!(c.converged() && c.failures > 0, "{c:?}");
+        ends.push((c.steps, ws.nodes[..=50].to_vec()));
+    }
+    // The control engaged: another sequence of steps (4 plain, 12 with it on this path).
+    assert_ne!(ends[0].0, ends[1].0);
+    let worst = ends[0]
+        .1
+        .iter()
+        .zip(&ends[1].1)
+        .map(|(a, b)| (a - b).amax())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-7, "end solutions differ by {worst:e}");
+    let bad = ContinuationSettings {
+        predictor_fraction: 1.5,
+        ..plain
+    };
+    load_seed(&mut ws, 50).unwrap();
+    assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
+}
+
 /// The cold solve's total budget ([`ColdStartSettings::max_newton_iterations`]) bounds every
 /// path together (stored-seed paths, grid rungs, the chain): a goal that needs far more work
 /// stops within it, saying so.
