@@ -269,9 +269,10 @@ pub struct ColdStartSettings {
     /// [`ContinuationSettings::path_tol_residual`] of an atlas try's continuation (the stored
     /// seed's paths and the chain keep `continuation`'s): its intermediate steps stop at
     /// `max |E| <= 1e-4`, one Newton iteration short of the end's tolerance. Over the envelope
-    /// test's 40 draws: Newton iterations median 71 -> 54, sum 15,051 -> 13,092, every final
-    /// weight the same (README, session 16). The chain, tried with it, lost two tabled cases'
-    /// paths (its step control reads the iteration counts), so it keeps the exact steps.
+    /// test's 40 draws: Newton iterations median 71 -> 61, sum 15,051 -> 13,830, every final
+    /// weight the same (README, session 16). With it on every path three slow tests' chain
+    /// paths failed (its step control reads the iteration counts), so the others keep exact
+    /// steps.
     pub atlas_path_tol_residual: f64,
     /// [`ContinuationSettings::predictor_fraction`] of an atlas try's continuation (the stored
     /// seed's paths and the chain keep `continuation`'s). Over four seeds of 40 envelope draws:

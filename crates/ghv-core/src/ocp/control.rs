@@ -311,6 +311,37 @@ fn best_on_branch(hz: &HamiltonianAt<'_>, roll: f64) -> Result<ControlSolution, 
     refine_on_branch(hz, &br[0], best_k, best_h)
 }
 
+/// The alpha scan of the global search: its points (the last exactly `alpha_max`) and spacing.
+#[derive(Clone, Copy)]
+struct AlphaScan {
+    lo: f64,
+    hi: f64,
+    n: usize,
+    step: f64,
+}
+
+impl AlphaScan {
+    fn of(s: &OcpSettings) -> Self {
+        let (lo, hi) = (s.alpha_min, s.alpha_max);
+        let n = s.search.scan_points.max(2);
+        Self {
+            lo,
+            hi,
+            n,
+            step: (hi - lo) / (n - 1) as f64,
+        }
+    }
+
+    /// Scan point `k`.
+    fn alpha(&self, k: usize) -> f64 {
+        if k + 1 == self.n {
+            self.hi
+        } else {
+            self.lo + self.step * k as f64
+        }
+    }
+}
+
 /// The coarse alpha scan of the control search on each of the `B` branches at once: the
 /// model outputs at each scanned alpha are the same on every branch and are computed once.
 /// The index and value of each branch's best scanned point (the first of equal ones).
@@ -318,13 +349,10 @@ fn scan_branches<const B: usize>(
     hz: &HamiltonianAt<'_>,
     brs: &[Branch; B],
 ) -> Result<[(usize, f64); B], Error> {
-    let s = hz.s;
-    let (lo, hi) = (s.alpha_min, s.alpha_max);
-    let n = s.search.scan_points.max(2);
-    let step = (hi - lo) / (n - 1) as f64;
+    let scan = AlphaScan::of(hz.s);
     let mut best = [(0, f64::NEG_INFINITY); B];
-    for k in 0..n {
-        let a = if k + 1 == n { hi } else { lo + step * k as f64 };
+    for k in 0..scan.n {
+        let a = scan.alpha(k);
         let f = hz.plain_forces(a)?;
         for (br, b) in brs.iter().zip(best.iter_mut()) {
             let h = hz.value_on(br, a, &f)?;
@@ -350,17 +378,12 @@ fn refine_on_branch(
     best_h: f64,
 ) -> Result<ControlSolution, Error> {
     let s = hz.s;
-    let (lo, hi) = (s.alpha_min, s.alpha_max);
+    let scan = AlphaScan::of(s);
+    let AlphaScan { lo, hi, n, step } = scan;
     let c = &s.search;
-    let n = c.scan_points.max(2);
-    let step = (hi - lo) / (n - 1) as f64;
     let roll = br.roll;
     // Bracket the maximizer between the scan neighbours of the best point.
-    let a_best = if best_k + 1 == n {
-        hi
-    } else {
-        lo + step * best_k as f64
-    };
+    let a_best = scan.alpha(best_k);
     let mut a_lo = (a_best - step).max(lo);
     let mut a_hi = (a_best + step).min(hi);
     let mut a = a_best;
@@ -437,15 +460,9 @@ fn trailing_bound(
     best_k: usize,
     best_h: f64,
 ) -> Result<Option<Trailing>, Error> {
-    let s = hz.s;
-    let (lo, hi) = (s.alpha_min, s.alpha_max);
-    let n = s.search.scan_points.max(2);
-    let step = (hi - lo) / (n - 1) as f64;
-    let a = if best_k + 1 == n {
-        hi
-    } else {
-        lo + step * best_k as f64
-    };
+    let scan = AlphaScan::of(hz.s);
+    let step = scan.step;
+    let a = scan.alpha(best_k);
     let j = hz.jet_on(br, a)?;
     let (g, c) = (j.g[0], j.h[0][0]);
     // The largest rise of g d + c d^2 / 2 over |d| <= step.
