@@ -17,7 +17,7 @@
 //! are unchanged, so H scales by c and its maximizer, H(tf) = 0 and Pm(tf) = 1 are kept.
 
 use super::cold_start::{ColdProblem, ColdStage};
-use super::continuation::{ContinuationSettings, ContinuationStatus};
+use super::continuation::{ContinuationSettings, ContinuationStatus, Predictor};
 use super::control::{wrap, ControlSolution};
 use super::params::{goal_eps_roll, Params};
 use super::stored_seed::{load_seed, ColdSymmetry};
@@ -65,11 +65,14 @@ mod data {
 }
 
 /// The continuation settings of `ghv atlas build` and of the entries' re-derivation: the
-/// default's without the stall test ([`crate::bvp::BvpSettings::stall_window`] 0), the
-/// settings the shipped entries were grown with (a creeping step there runs to its cap).
+/// default's without the stall test ([`crate::bvp::BvpSettings::stall_window`] 0) and with
+/// the secant predictor, the settings the shipped entries were grown with (a creeping step
+/// there runs to its cap; the build keeps a scenario as an entry by its iteration count,
+/// which the predictor changes).
 pub fn build_continuation_settings() -> ContinuationSettings {
     let d = ContinuationSettings::default();
     ContinuationSettings {
+        predictor: Predictor::Secant,
         newton: crate::bvp::BvpSettings {
             stall_window: 0,
             ..d.newton

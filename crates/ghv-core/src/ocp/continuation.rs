@@ -1,5 +1,5 @@
 //! The continuation driver: follows a path of ascent problems from a solved one to the goal
-//! with adaptive steps and a secant predictor.
+//! with adaptive steps and a polynomial (secant or quadratic) predictor.
 
 use super::problem::cold_bvp_settings;
 use super::workspace::AscentWorkspace;
@@ -66,6 +66,48 @@ impl ContinuationReport {
     }
 }
 
+/// How a continuation step's first guess is extrapolated from the accepted solutions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Predictor {
+    /// The line through the last two (error O(ds^2)).
+    Secant,
+    /// The parabola through the last three (error O(ds^3)); the secant until there are three.
+    /// On the envelope draws the nodes' Cartesian positions turn with the ground track, which
+    /// the secant misses by ~5e-4 R0 a step: the parabola halves the median draw's iterations.
+    #[default]
+    Quadratic,
+}
+
+impl Predictor {
+    /// Order of the extrapolating polynomial (its error is O(ds^(order + 1))).
+    pub const fn order(self) -> i32 {
+        match self {
+            Predictor::Secant => 1,
+            Predictor::Quadratic => 2,
+        }
+    }
+
+    /// Weights of the last three solutions, at `at = [s, s_prev, s_prev2]` (NaN where there is
+    /// none yet), in the prediction at `s_next`: Lagrange extrapolation of the highest order the
+    /// predictor and the history allow (the current solution alone, the line, the parabola).
+    pub fn weights(self, s_next: f64, at: [f64; 3]) -> [f64; 3] {
+        let [x0, x1, x2] = at;
+        let x = s_next;
+        if self == Predictor::Quadratic && x2.is_finite() {
+            [
+                (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2)),
+                (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2)),
+                (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1)),
+            ]
+        } else if x1.is_finite() {
+            let w = (x - x0) / (x0 - x1);
+            [1.0 + w, -w, 0.0]
+        } else {
+            [1.0, 0.0, 0.0]
+        }
+    }
+}
+
 /// Step control of a continuation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContinuationSettings {
@@ -98,9 +140,11 @@ pub struct ContinuationSettings {
     /// intermediate solution only feeds the next step's predictor, whose own error is orders
     /// larger; from 1e-4 one more iteration would reach about 1e-8. The end keeps `newton`'s.
     pub path_tol_residual: f64,
+    /// Extrapolation of each step's first guess.
+    pub predictor: Predictor,
     /// Predictor-residual step control (0: off): once a step has failed with its predictor
-    /// leaving `max |E|` at `r_bad`, an easy step doubles only as far as the secant predictor's
-    /// O(ds^2) error keeps the next predictor residual below this fraction of `r_bad` (at least
+    /// leaving `max |E|` at `r_bad`, an easy step doubles only as far as the predictor's
+    /// O(ds^(order + 1)) error keeps the next predictor residual below this fraction of `r_bad` (at least
     /// the same step again; `r_bad` fades 1.2x per success). Without it a step that fails after
     /// doubling is halved, succeeds, doubles and fails again (envelope draw 2: 25 times).
     pub predictor_fraction: f64,
@@ -120,6 +164,7 @@ impl Default for ContinuationSettings {
             local_fallback: true,
             max_newton_iterations: usize::MAX,
             path_tol_residual: 0.0,
+            predictor: Predictor::Quadratic,
             predictor_fraction: 0.0,
             newton: BvpSettings {
                 max_iterations: 15,
@@ -179,7 +224,8 @@ impl ContinuationSettings {
 
 impl<const CAP: usize> AscentWorkspace<CAP> {
     /// Follows the path `path(s)`, s from 0 to 1, from a solution of `path(0)` in the nodes,
-    /// with adaptive steps (halve on failure, double after easy solves) and a secant predictor.
+    /// with adaptive steps (halve on failure, double after easy solves) and a polynomial
+    /// predictor ([`ContinuationSettings::predictor`]).
     /// The last converged solution (and its controls) is left in the workspace.
     pub fn continuation<'m, F, L>(
         &mut self,
@@ -205,7 +251,8 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let mut local = false;
         let mut s = 0.0;
         let mut ds = cs.first_step;
-        let mut s_prev = f64::NAN; // parameter of prev[1] (the solution before the current)
+        // Parameters of prev[1] and prev[2] (the solutions before the current).
+        let (mut s_prev, mut s_prev2) = (f64::NAN, f64::NAN);
         let mut ds_good = ds;
         let mut fails_in_row = 0;
         let mut leaped = false;
@@ -232,14 +279,17 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             } else {
                 (cs.newton.tol_residual, cs.newton.tol_step)
             };
-            // Predictor: secant through the last two solutions, else the current one.
-            if s_prev.is_finite() {
-                let w = (s_next - s) / (s - s_prev);
-                for k in 0..=m {
-                    self.nodes[k] = self.prev[0][k] + (self.prev[0][k] - self.prev[1][k]) * w;
+            // Predictor: the polynomial through the last three (or two) solutions, else the
+            // current one (a solution not there yet gets weight 0 and is not read).
+            let w = cs.predictor.weights(s_next, [s, s_prev, s_prev2]);
+            for k in 0..=m {
+                let mut y = self.prev[0][k] * w[0];
+                for (j, &wj) in w.iter().enumerate().skip(1) {
+                    if wj != 0.0 {
+                        y += self.prev[j][k] * wj;
+                    }
                 }
-            } else {
-                self.nodes[..=m].copy_from_slice(&self.prev[0][..=m]);
+                self.nodes[k] = y;
             }
             let mut a = path(s_next)?;
             if local {
@@ -251,11 +301,14 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             log(s_next, &r, &self.nodes[..=m]);
             if r.converged() {
                 rep.steps += 1;
-                let (a, b) = self.prev.split_at_mut(1);
-                b[0][..=m].copy_from_slice(&a[0][..=m]);
+                // prev[2] <- prev[1] <- prev[0] <- the new solution (only the nodes in use).
+                for i in (1..3).rev() {
+                    let (a, b) = self.prev.split_at_mut(i);
+                    b[0][..=m].copy_from_slice(&a[i - 1][..=m]);
+                }
                 self.reference[..=m].copy_from_slice(&self.controls[..=m]);
                 self.prev[0][..=m].copy_from_slice(&self.nodes[..=m]);
-                s_prev = s;
+                (s_prev2, s_prev) = (s_prev, s);
                 s = s_next;
                 rep.reached = s;
                 if s >= 1.0 {
@@ -272,8 +325,15 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
                     let mut grow = 2.0;
                     let r0 = r.history().first().copied().unwrap_or(0.0);
                     if cs.predictor_fraction > 0.0 && r_bad.is_finite() && r0 > 0.0 {
-                        // The predictor's residual grows as ds^2.
-                        let room = libm::sqrt(cs.predictor_fraction * r_bad / r0);
+                        // The predictor's residual grows as ds^(order + 1) (Quadratic: once
+                        // three solutions are there).
+                        let order = if s_prev2.is_finite() {
+                            cs.predictor.order()
+                        } else {
+                            1
+                        };
+                        let room =
+                            libm::pow(cs.predictor_fraction * r_bad / r0, 1.0 / (order + 1) as f64);
                         grow = libm::fmax(libm::fmin(grow, room), 1.0);
                     }
                     ds = (grow * ds).min(cs.max_step);

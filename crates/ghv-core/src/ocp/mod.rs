@@ -74,7 +74,7 @@ pub use cold_start::{
     cold_start, seed_flight, ColdProblem, ColdStage, ColdStartLink, ColdStartReport,
     ColdStartSettings, ColdStartStatus, NoLog,
 };
-pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus};
+pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus, Predictor};
 pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
 pub use feasibility::{check_reachable, FeasibilitySettings, Infeasibility, Reachability};
 pub use grid::{GradedGrid, Grid};

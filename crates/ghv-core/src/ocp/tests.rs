@@ -705,6 +705,86 @@ fn continuation_predictor_step_control_reaches_the_same_solution() {
     assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
 }
 
+/// [`Predictor::weights`]: Lagrange extrapolation, exact on the polynomials of its order
+/// (closed form): the parabola's weights reproduce p(s) = 3 - 2 s + 5 s^2 at an unequally
+/// spaced next point, the secant's reproduce a line and miss the parabola by exactly
+/// c (x - s)(x - s_prev); with fewer solutions both fall back (line, then the current one).
+#[test]
+fn predictor_weights_are_exact_on_their_polynomials() {
+    use super::Predictor;
+    let p = |x: f64| 3.0 - 2.0 * x + 5.0 * x * x;
+    let line = |x: f64| 3.0 - 2.0 * x;
+    let at = [0.55, 0.3, 0.2];
+    let x = 0.8;
+    let apply = |w: [f64; 3], f: &dyn Fn(f64) -> f64| -> f64 {
+        (0..3)
+            .map(|j| if w[j] == 0.0 { 0.0 } else { w[j] * f(at[j]) })
+            .sum()
+    };
+    let wq = Predictor::Quadratic.weights(x, at);
+    assert!((apply(wq, &p) - p(x)).abs() < 1e-12, "{wq:?}");
+    assert!((wq.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    let ws = Predictor::Secant.weights(x, at);
+    assert_eq!(ws[2], 0.0);
+    assert!((apply(ws, &line) - line(x)).abs() < 1e-12, "{ws:?}");
+    let miss = p(x) - apply(ws, &p);
+    assert!(
+        (miss - 5.0 * (x - at[0]) * (x - at[1])).abs() < 1e-12,
+        "{miss}"
+    );
+    // Without a third solution the parabola is the secant; without a second, the current one.
+    let two = [0.55, 0.3, f64::NAN];
+    assert_eq!(
+        Predictor::Quadratic.weights(x, two),
+        Predictor::Secant.weights(x, two)
+    );
+    let one = [0.55, f64::NAN, f64::NAN];
+    assert_eq!(Predictor::Quadratic.weights(x, one), [1.0, 0.0, 0.0]);
+}
+
+/// [`Predictor`] on a continuation path that turns the ground track (15 deg of inclination; the
+/// planner's first-stage models, corners rounded):
+/// the parabola reaches the same solution as the secant (to the Newton tolerance) in fewer
+/// Newton iterations.
+#[test]
+fn continuation_quadratic_predictor_reaches_the_same_solution_in_fewer_iterations() {
+    use super::{load_seed, AscentWorkspace, ContinuationSettings, Params, Predictor};
+    let mut fx = Fixture::calm();
+    fx.atm.corner_smoothing_m = crate::atmosphere::US76_PLANNING_CORNER_M;
+    let models = fx.models();
+    let scales = Scales::new(280_000.0);
+    let (from, mut goal) = seed_from_80kft();
+    goal.target.speed = scales.speed(15_500.0);
+    goal.target.radius = 1.0 + 150_000.0 / R0_FT;
+    goal.target.inclination += 15.0 * D;
+    let path =
+        |s: f64| Params::blend(&from, &goal, s).ascent(models, scales, &OcpSettings::default());
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    let mut runs = Vec::new();
+    for predictor in [Predictor::Secant, Predictor::Quadratic] {
+        let cs = ContinuationSettings {
+            predictor,
+            ..Default::default()
+        };
+        load_seed(&mut ws, 50).unwrap();
+        let c = ws.continuation(path, &cs, |_, _, _| {}).unwrap();
+        assert!(c.converged(), "{predictor:?}: {c:?}");
+        eprintln!(
+            "{predictor:?}: {} iterations, {} steps, {} failures",
+            c.newton_iterations, c.steps, c.failures
+        );
+        runs.push((c.newton_iterations, ws.nodes[..=50].to_vec()));
+    }
+    assert!(runs[1].0 < runs[0].0, "{} vs {}", runs[1].0, runs[0].0);
+    let worst = runs[0]
+        .1
+        .iter()
+        .zip(&runs[1].1)
+        .map(|(a, b)| (a - b).amax())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-7, "end solutions differ by {worst:e}");
+}
+
 /// The cold solve's total budget ([`ColdStartSettings::max_newton_iterations`]) bounds every
 /// path together (stored-seed paths, grid rungs, the chain): a goal that needs far more work
 /// stops within it, saying so.
@@ -745,8 +825,8 @@ fn cold_solve_total_budget_is_a_hard_cap() {
     );
 }
 
-/// The `# Memory` formula of [`AscentWorkspace`]: the BVP workspace, three node arrays
-/// (`nodes`, `prev`), two control arrays (`controls`, `reference`) and `m`.
+/// The `# Memory` formula of [`AscentWorkspace`]: the BVP workspace, four node arrays
+/// (`nodes`, the three of `prev`), two control arrays (`controls`, `reference`) and `m`.
 #[test]
 fn ascent_workspace_memory_bytes_is_its_size_and_formula() {
     use crate::bvp::BvpWorkspace;
@@ -757,8 +837,8 @@ fn ascent_workspace_memory_bytes_is_its_size_and_formula() {
     assert_eq!(bvp, BvpWorkspace::<NY, CAP>::MEMORY_BYTES);
     assert_eq!(core::mem::size_of::<Node>(), 8 * NY);
     assert_eq!(core::mem::size_of::<ControlSolution>(), 72);
-    assert_eq!(bytes, bvp + 3 * 8 * NY * CAP + 2 * 72 * CAP + 8 + 32);
-    assert_eq!(bytes, 12_912 * CAP + 3_728); // 5.18 MB
+    assert_eq!(bytes, bvp + 4 * 8 * NY * CAP + 2 * 72 * CAP + 8 + 32);
+    assert_eq!(bytes, 13_064 * CAP + 3_728); // 5.24 MB
 }
 
 static mut STATIC_WS: core::mem::MaybeUninit<AscentWorkspace<101>> =

@@ -13,9 +13,9 @@ use core::mem::MaybeUninit;
 ///
 /// # Memory
 /// The BVP workspace ([`BvpWorkspace::MEMORY_BYTES`]: `8 CAP (4*19^2 + 5*19) + 8 (19^2 + 5*19)
-/// + 40` bytes), three node arrays (`nodes` and the two of `prev`: 152 bytes a node), two
+/// + 40` bytes), four node arrays (`nodes` and the three of `prev`: 152 bytes a node), two
 /// control arrays (`controls`, `reference`: 72 bytes an entry) of `CAP` entries, `m` and the
-/// grid (32 bytes): `12,912 CAP + 3,728` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.18 MB for
+/// grid (32 bytes): `13,064 CAP + 3,728` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.24 MB for
 /// `CAP = 401`.
 /// Build it once: [`AscentWorkspace::new_boxed`] (std) or [`AscentWorkspace::init_in`] in
 /// caller memory (a `static`, no std); nothing is allocated afterwards.
@@ -29,7 +29,7 @@ pub struct AscentWorkspace<const CAP: usize> {
     /// Reference controls of the local control search (the last accepted solution's).
     pub reference: [ControlSolution; CAP],
     /// Last two accepted continuation solutions (secant predictor); scratch of `resample`.
-    pub(super) prev: [[Node; CAP]; 2],
+    pub(super) prev: [[Node; CAP]; 3],
     /// Grid intervals M in use.
     pub m: usize,
     /// Where the nodes lie in scaled time: the grid of the current nodes and of every solve on
