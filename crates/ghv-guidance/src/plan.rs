@@ -621,6 +621,12 @@ pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
 /// with 2,000 it was missed). A cold solve therefore spends at most twice that plus its polishes.
 pub const COLD_EXACT_RETRY_ITERATIONS: usize = 5_000;
 
+/// The end tolerance (`max |E|`) of an atlas try in the first stage of
+/// [`Planner::two_stage`] ([`ColdStartSettings::atlas_end_tol_residual`]): its solution only
+/// starts the exact models' polish, which converges from there in as many iterations as from
+/// the stage's exact root (the models' difference dominates its first residual, 2e-2-5e-2).
+pub const FIRST_STAGE_END_TOL_RESIDUAL: f64 = 1e-4;
+
 /// Relative final-mass margin within which the exact-switch path's solution is preferred to a
 /// candidate of [`Planner::near_exact`] (5e-5, ~11 lb: above the differences that the grid,
 /// M = 100 against 200, and the relaxation make on one family, 1.7-6.2 lb over the envelope
@@ -1124,7 +1130,7 @@ impl Planner {
     ) -> Result<ColdOutcome, PlanError> {
         let smooth = set.clone().smoothed();
         if smooth.atmosphere == set.atmosphere && smooth.wind == set.wind {
-            let (report, start) = self.cold(set, scales, base, goal, sc, None)?;
+            let (report, start) = self.cold(set, scales, base, goal, sc, None, false)?;
             return Ok(ColdOutcome::exact(report, start));
         }
         let relaxed = OcpSettings {
@@ -1142,7 +1148,7 @@ impl Planner {
             Stage::Failed(iterations) => iterations,
         };
         let (mut r, start) = self
-            .cold(set, scales, base, goal, sc, None)
+            .cold(set, scales, base, goal, sc, None, false)
             .map_err(|mut e| {
                 if let PlanError::NotConverged { iterations, .. } = &mut e {
                     *iterations += spent;
@@ -1166,7 +1172,7 @@ impl Planner {
         budget: Option<usize>,
     ) -> Result<Stage, PlanError> {
         let smooth = set.clone().smoothed();
-        let (mut r, start) = match self.cold(&smooth, scales, stage, goal, sc, budget) {
+        let (mut r, start) = match self.cold(&smooth, scales, stage, goal, sc, budget, true) {
             Ok(v) => v,
             Err(PlanError::NotConverged { iterations, .. }) => {
                 return Ok(Stage::Failed(iterations))
@@ -1308,6 +1314,7 @@ impl Planner {
                 goal,
                 sc,
                 Some(budget.saturating_sub(its)),
+                false,
             ) {
                 Ok((mut r, start)) => {
                     r.newton_iterations += its;
@@ -1366,6 +1373,9 @@ impl Planner {
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
+    /// `then_polished`: the caller polishes the solution with another Newton solve, so an
+    /// atlas try's end may stop at [`FIRST_STAGE_END_TOL_RESIDUAL`].
+    #[allow(clippy::too_many_arguments)]
     fn cold(
         &mut self,
         set: &ModelSet,
@@ -1374,12 +1384,18 @@ impl Planner {
         goal: &Params,
         sc: &Scenario,
         budget: Option<usize>,
+        then_polished: bool,
     ) -> Result<(ColdStartReport, String), PlanError> {
         let m = sc.solver.intervals();
         let d = ColdStartSettings::default();
         let cs = ColdStartSettings {
             continuation: self.continuation,
             max_newton_iterations: budget.unwrap_or(d.max_newton_iterations),
+            atlas_end_tol_residual: if then_polished {
+                FIRST_STAGE_END_TOL_RESIDUAL
+            } else {
+                d.atlas_end_tol_residual
+            },
             ..d
         };
         let models = set.models();
@@ -1445,7 +1461,7 @@ impl Planner {
             mix_eps: BANK_LIMIT_MIX_EPS,
             ..*base
         };
-        let (mut r, s) = self.cold(set, scales, &relaxed, goal, sc, None)?;
+        let (mut r, s) = self.cold(set, scales, &relaxed, goal, sc, None, false)?;
         let m = self.ws.m;
         let nodes: Vec<ghv_core::ocp::Node> = self.ws.nodes[..=m].to_vec();
         let controls: Vec<ControlSolution> = self.ws.controls[..=m].to_vec();

@@ -303,8 +303,11 @@ where
         att.reached = c.reached;
         if c.converged() {
             let left = budget.saturating_sub(att.newton_iterations).max(1);
+            let (tol_residual, tol_step) = cs0.tolerances(1.0);
             let newton = crate::bvp::BvpSettings {
                 max_iterations: cs0.newton.max_iterations.min(left),
+                tol_residual,
+                tol_step,
                 ..cs0.newton
             };
             let r = ws.solve(&goal.ascent(models, scales, &base)?, &newton)?;

@@ -280,6 +280,13 @@ pub struct ColdStartSettings {
     /// 13,164, 8,162 -> 6,514, 10,687 <- 9,223 (seed 99: two draws' first tries no longer
     /// converge), 17,805 -> 16,423; the same final weights but one (README, session 16).
     pub atlas_predictor_fraction: f64,
+    /// [`ContinuationSettings::end_tol_residual`] of an atlas try (0, the default: the end as
+    /// exact as `continuation`'s Newton tolerance). For a cold solve whose solution only
+    /// starts another Newton solve: the planner's first stage on the smoothed models sets
+    /// `1e-4`, its exact polish converging from there in the same 3 iterations (saving ~2 a
+    /// solve: envelope draws' iterations sum 10,056 -> 9,934, the same weights; README,
+    /// session 17).
+    pub atlas_end_tol_residual: f64,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -300,6 +307,7 @@ impl Default for ColdStartSettings {
             atlas_max_halvings: 2,
             atlas_path_tol_residual: 1e-4,
             atlas_predictor_fraction: 0.6,
+            atlas_end_tol_residual: 0.0,
             continuation: ContinuationSettings::default(),
         }
     }
@@ -339,6 +347,12 @@ impl ColdStartSettings {
         Error::in_range(
             "cold start atlas_predictor_fraction",
             self.atlas_predictor_fraction,
+            0.0,
+            1.0,
+        )?;
+        Error::in_range(
+            "cold start atlas_end_tol_residual",
+            self.atlas_end_tol_residual,
             0.0,
             1.0,
         )?;

@@ -140,6 +140,11 @@ pub struct ContinuationSettings {
     /// intermediate solution only feeds the next step's predictor, whose own error is orders
     /// larger; from 1e-4 one more iteration would reach about 1e-8. The end keeps `newton`'s.
     pub path_tol_residual: f64,
+    /// The end (s = 1) is converged once `max |E|` is at most this (no step test), when that
+    /// is looser than `newton`'s tolerance (0: `newton`'s). For a path whose end only starts
+    /// another solve (the planner's first stage on the smoothed models, which the exact
+    /// models' Newton polish follows).
+    pub end_tol_residual: f64,
     /// Extrapolation of each step's first guess.
     pub predictor: Predictor,
     /// Predictor-residual step control (0: off): once a step has failed with its predictor
@@ -164,6 +169,7 @@ impl Default for ContinuationSettings {
             local_fallback: true,
             max_newton_iterations: usize::MAX,
             path_tol_residual: 0.0,
+            end_tol_residual: 0.0,
             predictor: Predictor::Quadratic,
             predictor_fraction: 0.0,
             newton: BvpSettings {
@@ -175,6 +181,21 @@ impl Default for ContinuationSettings {
 }
 
 impl ContinuationSettings {
+    /// Newton's (residual, step) tolerances of the step to `s_next`: `newton`'s, or the loose
+    /// residual alone (`path_tol_residual` short of the end, `end_tol_residual` at it).
+    pub fn tolerances(&self, s_next: f64) -> (f64, f64) {
+        let tol = if s_next < 1.0 {
+            self.path_tol_residual
+        } else {
+            self.end_tol_residual
+        };
+        if tol > self.newton.tol_residual {
+            (tol, 1e300)
+        } else {
+            (self.newton.tol_residual, self.newton.tol_step)
+        }
+    }
+
     /// Checks the settings: `0 < min_step <= first_step <= 1`, `min_step <= max_step <= 1`,
     /// at least one step, iteration and failure before a leap, valid Newton settings.
     pub fn validate(&self) -> Result<(), Error> {
@@ -215,6 +236,12 @@ impl ContinuationSettings {
         Error::in_range(
             "continuation path_tol_residual",
             self.path_tol_residual,
+            0.0,
+            1.0,
+        )?;
+        Error::in_range(
+            "continuation end_tol_residual",
+            self.end_tol_residual,
             0.0,
             1.0,
         )?;
@@ -273,12 +300,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             // The step actually taken: a failure at the clamped end halves that, not the
             // nominal step (which would retry the same s = 1 until it fell below 1 - s).
             ds = s_next - s;
-            let loose = s_next < 1.0 && cs.path_tol_residual > cs.newton.tol_residual;
-            (newton.tol_residual, newton.tol_step) = if loose {
-                (cs.path_tol_residual, 1e300)
-            } else {
-                (cs.newton.tol_residual, cs.newton.tol_step)
-            };
+            (newton.tol_residual, newton.tol_step) = cs.tolerances(s_next);
             // Predictor: the polynomial through the last three (or two) solutions, else the
             // current one (a solution not there yet gets weight 0 and is not read).
             let w = cs.predictor.weights(s_next, [s, s_prev, s_prev2]);
@@ -381,7 +403,13 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let m = self.m;
         let mut g = *a;
         g.settings.control_search = ControlSearch::Global;
-        let r = self.solve(&g, &cs.newton)?;
+        let (tol_residual, tol_step) = cs.tolerances(1.0);
+        let newton = BvpSettings {
+            tol_residual,
+            tol_step,
+            ..cs.newton
+        };
+        let r = self.solve(&g, &newton)?;
         rep.newton_iterations += r.iterations;
         if r.converged() {
             rep.last = r;

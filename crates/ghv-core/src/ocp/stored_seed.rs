@@ -246,6 +246,7 @@ where
         let atlas_halvings = pb.settings.atlas_max_halvings;
         let atlas_tol = pb.settings.atlas_path_tol_residual;
         let atlas_fraction = pb.settings.atlas_predictor_fraction;
+        let atlas_end_tol = pb.settings.atlas_end_tol_residual;
         let mut sub = pb.reborrow();
         if map.symmetry.mirrored {
             sub.models = Models {
@@ -259,6 +260,7 @@ where
         newton.max_halvings = newton.max_halvings.min(atlas_halvings);
         sub.settings.continuation.path_tol_residual = atlas_tol;
         sub.settings.continuation.predictor_fraction = atlas_fraction;
+        sub.settings.continuation.end_tol_residual = atlas_end_tol;
         let e = &atlas[k];
         let att = continue_from_entry(
             ws,

@@ -600,7 +600,8 @@ fn continuation_iteration_budget_is_hit_on_purpose() {
 /// [`ContinuationSettings::path_tol_residual`]: the intermediate steps stop at the loose
 /// tolerance (each logged step short of the end at most it, some above the exact steps'), the
 /// end keeps Newton's, and the path reaches the same solution as with exact steps (to the
-/// Newton tolerance) in fewer iterations.
+/// Newton tolerance) in fewer iterations; with [`ContinuationSettings::end_tol_residual`] the
+/// end stops loose too, one Newton solve short of the same solution.
 #[test]
 fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
     use super::{load_seed, AscentWorkspace, ContinuationSettings, Params};
@@ -648,13 +649,42 @@ fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
         worst = worst.max((a - b).amax());
     }
     assert!(worst < 1e-7, "end solutions differ by {worst:e}");
-    // Out of range: refused.
-    let bad = ContinuationSettings {
-        path_tol_residual: -1.0,
-        ..exact
+    // The end loose too (`end_tol_residual`): it stops at 1e-4, no later than the exact end,
+    // and one Newton solve from there lands on the exact end's solution.
+    let open_end = ContinuationSettings {
+        end_tol_residual: 1e-4,
+        ..loose
     };
     load_seed(&mut ws, 50).unwrap();
-    assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
+    let c = ws.continuation(path, &open_end, |_, _, _| {}).unwrap();
+    assert!(c.converged() && c.last.residual <= 1e-4, "{c:?}");
+    assert!(c.last.residual > tight, "{c:?}");
+    assert!(
+        c.newton_iterations < *its_loose,
+        "{} vs {its_loose}",
+        c.newton_iterations
+    );
+    let r = ws.solve(&path(1.0).unwrap(), &exact.newton).unwrap();
+    assert!(r.converged() && r.residual <= tight, "{r:?}");
+    let mut worst: f64 = 0.0;
+    for (a, b) in nodes_exact.iter().zip(&ws.nodes[..=50]) {
+        worst = worst.max((a - b).amax());
+    }
+    assert!(worst < 1e-7, "polished end differs by {worst:e}");
+    // Out of range: refused.
+    for bad in [
+        ContinuationSettings {
+            path_tol_residual: -1.0,
+            ..exact
+        },
+        ContinuationSettings {
+            end_tol_residual: 2.0,
+            ..exact
+        },
+    ] {
+        load_seed(&mut ws, 50).unwrap();
+        assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
+    }
 }
 
 /// [`ContinuationSettings::predictor_fraction`]: on a path whose first long steps fail, the
