@@ -552,33 +552,34 @@ fn sensitivities(
     for (k, n) in node_vecs.iter().enumerate() {
         ws.nodes[k] = *n;
     }
-    // One factorization of the solved problem's Jacobian serves every moved problem.
-    ws.factor_linear_response(&goal.ascent(models, env.scales, settings)?)?;
+    // One factorization of the solved problem's Jacobian serves every moved problem. The
+    // chord step is linear in the residual, so subtracting the solved problem's own step
+    // cancels the solution's residual exactly: a forward difference (the steps are small,
+    // and the term is ~1 % of a derivative), 12 residual sweeps instead of 22.
+    let solved = goal.ascent(models, env.scales, settings)?;
+    ws.factor_linear_response(&solved)?;
+    let dtf0 = ws.linear_tf_step(&solved)?;
     let mut out = [0.0; 11];
     for (i, &(mv, e)) in MOVES.iter().enumerate() {
-        let mut dtf = [0.0; 2];
-        for (slot, sign) in [(0, 1.0), (1, -1.0)] {
-            let moved;
-            let a = match mv {
-                Move::Config(set_q) => {
-                    let mut c = cfg;
-                    set_q(&mut c, sign * e);
-                    let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
-                    p.ascent(models, env.scales, settings)?
-                }
-                Move::Weight => {
-                    let mut a = goal.ascent(models, env.scales, settings)?;
-                    a.x0[6] += sign * e / w0;
-                    a
-                }
-                Move::Factor(j) => {
-                    moved = factor_moved(set, j, sign * e);
-                    goal.ascent(moved.models(), env.scales, settings)?
-                }
-            };
-            dtf[slot] = ws.linear_tf_step(&a)?;
-        }
-        let dtf_dc = (dtf[0] - dtf[1]) / (2.0 * e);
+        let moved;
+        let a = match mv {
+            Move::Config(set_q) => {
+                let mut c = cfg;
+                set_q(&mut c, e);
+                let (p, _) = c.params().map_err(crate::ScenarioError::from)?;
+                p.ascent(models, env.scales, settings)?
+            }
+            Move::Weight => {
+                let mut a = solved;
+                a.x0[6] += e / w0;
+                a
+            }
+            Move::Factor(j) => {
+                moved = factor_moved(set, j, e);
+                goal.ascent(moved.models(), env.scales, settings)?
+            }
+        };
+        let dtf_dc = (ws.linear_tf_step(&a)? - dtf0) / e;
         // Nondimensional mass per unit c; the weight's row is already per lb.
         let scale = if matches!(mv, Move::Weight) { 1.0 } else { w0 };
         out[i] = explicit[i] + scale * h_bar * dtf_dc;

@@ -25,7 +25,8 @@
 //! where it moves the initial-altitude derivative by 0.7 %), so every derivative gets
 //! H_bar dtf/dc, with dtf/dc from linear solves with the BVP's own Newton matrix, factored
 //! once at the solution ([`AscentWorkspace::factor_linear_response`],
-//! [`AscentWorkspace::linear_tf_step`]): dV/dc = (explicit term above) + H_bar dtf/dc.
+//! [`AscentWorkspace::linear_tf_step`], a forward difference of the moved problem's step and
+//! the solved one's): dV/dc = (explicit term above) + H_bar dtf/dc.
 
 use super::problem::AscentProblem;
 use super::workspace::AscentWorkspace;
@@ -100,9 +101,9 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
 
     /// The final-time component of the chord step of problem `a` from the current nodes, with
     /// the Jacobian factored by [`Self::factor_linear_response`]: J0 dY = -E_a. For `a` a small
-    /// change of the solved problem this is the first-order change of tf (the central
-    /// difference of two such steps cancels the solution's own residual; J0 in place of the
-    /// moved problem's Jacobian changes it at second order). The nodes and the controls are left
+    /// change of the solved problem this is the first-order change of tf (the step is linear
+    /// in E_a: minus the solved problem's own step it cancels the solution's residual exactly;
+    /// J0 in place of the moved problem's Jacobian changes it at second order). The nodes and the controls are left
     /// as they were; the BVP workspace holds the step.
     pub fn linear_tf_step(&mut self, a: &Ascent<'_>) -> Result<f64, Error> {
         self.linear_response(a, false)
@@ -121,7 +122,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let saved = self.controls;
         // A moved problem's maximizers are the solution's moved continuously (the moves are
         // small): the local search from the solution's controls finds them at a fraction of
-        // the global search's cost (22 residual sweeps per set of sensitivities).
+        // the global search's cost (12 residual sweeps per set of sensitivities).
         let mut ascent = *a;
         if !factor {
             ascent.settings.control_search = ControlSearch::Local;
