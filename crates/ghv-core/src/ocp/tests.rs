@@ -559,6 +559,14 @@ fn stored_seed_is_what_the_chain_produces() {
     );
 }
 
+/// Largest difference of two solutions' node values (the same grid).
+fn node_difference(a: &[super::Node], b: &[super::Node]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).amax())
+        .fold(0.0, f64::max)
+}
+
 /// The stored seed's parameters, and the same from 80,000 ft (a short continuation path).
 fn seed_from_80kft() -> (super::Params, super::Params) {
     let from = super::seed::seed_params();
@@ -644,10 +652,7 @@ fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
     assert!(inner.iter().all(|&&(_, r)| r <= 1e-4), "{steps_loose:?}");
     assert!(inner.iter().any(|&&(_, r)| r > tight), "{steps_loose:?}");
     assert!(its_loose < its_exact, "{its_loose} vs {its_exact}");
-    let mut worst: f64 = 0.0;
-    for (a, b) in nodes_exact.iter().zip(nodes_loose) {
-        worst = worst.max((a - b).amax());
-    }
+    let worst = node_difference(nodes_exact, nodes_loose);
     assert!(worst < 1e-7, "end solutions differ by {worst:e}");
     // The end loose too (`end_tol_residual`): it stops at 1e-4, no later than the exact end,
     // and one Newton solve from there lands on the exact end's solution.
@@ -666,10 +671,7 @@ fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
     );
     let r = ws.solve(&path(1.0).unwrap(), &exact.newton).unwrap();
     assert!(r.converged() && r.residual <= tight, "{r:?}");
-    let mut worst: f64 = 0.0;
-    for (a, b) in nodes_exact.iter().zip(&ws.nodes[..=50]) {
-        worst = worst.max((a - b).amax());
-    }
+    let worst = node_difference(nodes_exact, &ws.nodes[..=50]);
     assert!(worst < 1e-7, "polished end differs by {worst:e}");
     // Out of range: refused.
     for bad in [
@@ -720,12 +722,7 @@ fn continuation_predictor_step_control_reaches_the_same_solution() {
     }
     // The control engaged: another sequence of steps (4 plain, 12 with it on this path).
     assert_ne!(ends[0].0, ends[1].0);
-    let worst = ends[0]
-        .1
-        .iter()
-        .zip(&ends[1].1)
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
+    let worst = node_difference(&ends[0].1, &ends[1].1);
     assert!(worst < 1e-7, "end solutions differ by {worst:e}");
     let bad = ContinuationSettings {
         predictor_fraction: 1.5,
@@ -806,12 +803,7 @@ fn continuation_quadratic_predictor_reaches_the_same_solution_in_fewer_iteration
         runs.push((c.newton_iterations, ws.nodes[..=50].to_vec()));
     }
     assert!(runs[1].0 < runs[0].0, "{} vs {}", runs[1].0, runs[0].0);
-    let worst = runs[0]
-        .1
-        .iter()
-        .zip(&runs[1].1)
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
+    let worst = node_difference(&runs[0].1, &runs[1].1);
     assert!(worst < 1e-7, "end solutions differ by {worst:e}");
 }
 
