@@ -283,9 +283,9 @@ pub struct ColdStartSettings {
     /// [`ContinuationSettings::end_tol_residual`] of an atlas try (0, the default: the end as
     /// exact as `continuation`'s Newton tolerance). For a cold solve whose solution only
     /// starts another Newton solve: the planner's first stage on the smoothed models sets
-    /// `1e-4`, its exact polish converging from there in the same 3 iterations (saving ~2 a
-    /// solve: envelope draws' iterations sum 10,056 -> 9,934, the same weights; README,
-    /// session 17).
+    /// `1e-4`, its exact polish converging from there in the same 3-4 iterations (saving ~2
+    /// a solve: the envelope test's 40 draws' iterations sum 10,056 -> 9,951, the same
+    /// weights; README, session 17).
     pub atlas_end_tol_residual: f64,
     /// Step control of every link.
     pub continuation: ContinuationSettings,

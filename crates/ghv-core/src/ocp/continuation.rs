@@ -149,9 +149,10 @@ pub struct ContinuationSettings {
     pub predictor: Predictor,
     /// Predictor-residual step control (0: off): once a step has failed with its predictor
     /// leaving `max |E|` at `r_bad`, an easy step doubles only as far as the predictor's
-    /// O(ds^(order + 1)) error keeps the next predictor residual below this fraction of `r_bad` (at least
-    /// the same step again; `r_bad` fades 1.2x per success). Without it a step that fails after
-    /// doubling is halved, succeeds, doubles and fails again (envelope draw 2: 25 times).
+    /// O(ds^(order + 1)) error keeps the next predictor residual below this fraction of
+    /// `r_bad` (at least the same step again; `r_bad` fades 1.2x per success). Without it a
+    /// step that fails after doubling is halved, succeeds, doubles and fails again (envelope
+    /// draw 2: 25 times).
     pub predictor_fraction: f64,
     /// Newton settings of each step.
     pub newton: BvpSettings<NY>,

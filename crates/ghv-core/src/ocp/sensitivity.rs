@@ -103,8 +103,8 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
     /// the Jacobian factored by [`Self::factor_linear_response`]: J0 dY = -E_a. For `a` a small
     /// change of the solved problem this is the first-order change of tf (the step is linear
     /// in E_a: minus the solved problem's own step it cancels the solution's residual exactly;
-    /// J0 in place of the moved problem's Jacobian changes it at second order). The nodes and the controls are left
-    /// as they were; the BVP workspace holds the step.
+    /// J0 in place of the moved problem's Jacobian changes it at second order). The nodes and
+    /// the controls are left as they were; the BVP workspace holds the step.
     pub fn linear_tf_step(&mut self, a: &Ascent<'_>) -> Result<f64, Error> {
         self.linear_response(a, false)
     }
