@@ -28,7 +28,7 @@ pub struct AscentWorkspace<const CAP: usize> {
     pub controls: [ControlSolution; CAP],
     /// Reference controls of the local control search (the last accepted solution's).
     pub reference: [ControlSolution; CAP],
-    /// Last two accepted continuation solutions (secant predictor); scratch of `resample`.
+    /// Last three accepted continuation solutions (the predictor); scratch of `resample`.
     pub(super) prev: [[Node; CAP]; 3],
     /// Grid intervals M in use.
     pub m: usize,
