@@ -342,3 +342,40 @@ fn tabled_cases_nearest_stored_solution() {
         from_atlas.join("\n")
     );
 }
+
+/// [`Planner::exact_retry_iterations`] hit on purpose: envelope draw 11 ends on a relaxed
+/// candidate (its exact-switch polish stalls), which the exact-switch path is checked against.
+/// With a budget the path's first try spends entirely, the candidate is returned (before,
+/// the second try was asked for zero iterations and the solve failed as invalid settings),
+/// within the first stage, the budget and the polishes; without the check (0) it is the same
+/// candidate, and a budget only adds iterations.
+#[test]
+#[ignore = "three cold solves of one draw (~5 s in release)"]
+fn relaxed_candidate_returned_when_the_exact_check_budget_is_spent() {
+    let sc = &envelope_scenarios(ENVELOPE_SEED, 12)[11];
+    let mut runs = Vec::new();
+    for budget in [0, 60, 400] {
+        let mut planner = Planner::new();
+        planner.exact_retry_iterations = budget;
+        let s = planner
+            .solve(sc, None)
+            .unwrap_or_else(|e| panic!("budget {budget}: {e}"));
+        assert!(
+            s.start.contains("switches relaxed"),
+            "{budget}: {}",
+            s.start
+        );
+        assert_targets_met(sc, &s);
+        runs.push((s.newton_iterations, s.final_weight_lb));
+    }
+    eprintln!("[retry] (iterations, weight) with budgets 0, 60, 400: {runs:?}");
+    let (its0, w0) = runs[0];
+    for &(its, w) in &runs[1..] {
+        assert!((w - w0).abs() <= 1e-9 * w0, "{w} vs {w0}");
+        assert!(its > its0, "{its} vs {its0}");
+    }
+    // The budget bounds the check: at most it plus the polishes (30 each) over no check.
+    for (&(its, _), budget) in runs[1..].iter().zip([60, 400]) {
+        assert!(its <= its0 + budget + 3 * 30, "{its} vs {its0} + {budget}");
+    }
+}

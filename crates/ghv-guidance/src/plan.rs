@@ -688,6 +688,10 @@ pub struct Planner {
     /// Where the nodes lie in scaled time (the grid stays fixed for a solve and its
     /// refinements; `Grid::Uniform` by default).
     pub grid: Grid,
+    /// Newton-iteration budget of the exact-switch path that a relaxed or corner-rounded
+    /// candidate is checked against ([`COLD_EXACT_RETRY_ITERATIONS`] by default; 0: no check,
+    /// the candidate is returned).
+    pub exact_retry_iterations: usize,
 }
 
 impl Default for Planner {
@@ -705,6 +709,7 @@ impl Planner {
             continuation: ContinuationSettings::default(),
             verbose: false,
             grid: Grid::Uniform,
+            exact_retry_iterations: COLD_EXACT_RETRY_ITERATIONS,
         }
     }
 
@@ -1283,7 +1288,7 @@ impl Planner {
     }
 
     /// The cold path with the switches exact ([`Planner::two_stage`], else `set`'s own cold
-    /// path, within [`COLD_EXACT_RETRY_ITERATIONS`] in all) against the candidate `c` of
+    /// path, within [`Planner::exact_retry_iterations`] in all) against the candidate `c` of
     /// [`Planner::near_exact`]: the exact path's solution unless the candidate is heavier by
     /// more than [`CANDIDATE_MARGIN`] (the candidate on a failure), the iterations of both
     /// counted. A relaxed path can end on a worse family: the 195,000 ft dive-first seed's
@@ -1301,22 +1306,24 @@ impl Planner {
         let mc = c.nodes.len() - 1;
         let m_cand = c.nodes[mc][6];
         let spent = c.outcome.report.newton_iterations;
-        let budget = COLD_EXACT_RETRY_ITERATIONS;
-        let mut retry = match self.two_stage(set, scales, base, goal, sc, Some(budget))? {
-            Stage::Polished(r, start) => Ok((r, start)),
-            Stage::PolishStalled(r, ..) => Err(r.newton_iterations),
-            Stage::Failed(iterations) => Err(iterations),
+        let budget = self.exact_retry_iterations;
+        let mut retry = if budget == 0 {
+            Err(0)
+        } else {
+            match self.two_stage(set, scales, base, goal, sc, Some(budget))? {
+                Stage::Polished(r, start) => Ok((r, start)),
+                Stage::PolishStalled(r, ..) => Err(r.newton_iterations),
+                Stage::Failed(iterations) => Err(iterations),
+            }
         };
-        if let Err(its) = retry {
-            retry = match self.cold(
-                set,
-                scales,
-                base,
-                goal,
-                sc,
-                Some(budget.saturating_sub(its)),
-                false,
-            ) {
+        // The exact models' cold path with what the first try left of the budget (where it
+        // left nothing: the candidate, not an invalid zero-iteration solve).
+        let spent_first = match retry {
+            Err(its) if its < budget => Some(its),
+            _ => None,
+        };
+        if let Some(its) = spent_first {
+            retry = match self.cold(set, scales, base, goal, sc, Some(budget - its), false) {
                 Ok((mut r, start)) => {
                     r.newton_iterations += its;
                     Ok((r, start))
