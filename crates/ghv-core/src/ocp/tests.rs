@@ -567,6 +567,16 @@ fn node_difference(a: &[super::Node], b: &[super::Node]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// A continuation with settings `cs` from the stored seed (M = 50) is refused (an `Err`).
+fn refused<'m>(
+    ws: &mut super::AscentWorkspace<101>,
+    path: impl FnMut(f64) -> Result<super::Ascent<'m>, Error>,
+    cs: &super::ContinuationSettings,
+) -> bool {
+    super::load_seed(ws, 50).unwrap();
+    ws.continuation(path, cs, |_, _, _| {}).is_err()
+}
+
 /// The stored seed's parameters, and the same from 80,000 ft (a short continuation path).
 fn seed_from_80kft() -> (super::Params, super::Params) {
     let from = super::seed::seed_params();
@@ -684,8 +694,7 @@ fn continuation_path_tolerance_loosens_only_the_intermediate_steps() {
             ..exact
         },
     ] {
-        load_seed(&mut ws, 50).unwrap();
-        assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
+        assert!(refused(&mut ws, path, &bad), "{bad:?}");
     }
 }
 
@@ -728,8 +737,7 @@ fn continuation_predictor_step_control_reaches_the_same_solution() {
         predictor_fraction: 1.5,
         ..plain
     };
-    load_seed(&mut ws, 50).unwrap();
-    assert!(ws.continuation(path, &bad, |_, _, _| {}).is_err());
+    assert!(refused(&mut ws, path, &bad), "{bad:?}");
 }
 
 /// [`Predictor::weights`]: Lagrange extrapolation, exact on the polynomials of its order
