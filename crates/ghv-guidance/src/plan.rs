@@ -555,7 +555,9 @@ fn sensitivities(
     // One factorization of the solved problem's Jacobian serves every moved problem. The
     // chord step is linear in the residual, so subtracting the solved problem's own step
     // cancels the solution's residual exactly: a forward difference (the steps are small,
-    // and the term is ~1 % of a derivative), 12 residual sweeps instead of 22.
+    // and the term is ~1 % of a derivative). The initial state's and the target's moves
+    // change only the boundary residuals, whose step needs no sweep: 4 residual sweeps (the
+    // solved problem's and the three factors') instead of 12.
     let solved = goal.ascent(models, env.scales, settings)?;
     ws.factor_linear_response(&solved)?;
     let dtf0 = ws.linear_tf_step(&solved)?;
@@ -579,7 +581,7 @@ fn sensitivities(
                 goal.ascent(moved.models(), env.scales, settings)?
             }
         };
-        let dtf_dc = (ws.linear_tf_step(&a)? - dtf0) / e;
+        let dtf_dc = ws.linear_tf_change(&solved, &a, dtf0)? / e;
         // Nondimensional mass per unit c; the weight's row is already per lb.
         let scale = if matches!(mv, Move::Weight) { 1.0 } else { w0 };
         out[i] = explicit[i] + scale * h_bar * dtf_dc;

@@ -454,6 +454,12 @@ fn dense_vs_block<const N: usize>(seed: u64, nl: usize, m: usize) -> f64 {
     let mut g = Lcg(seed ^ 0xabcdef);
     let y: Vec<V<N>> = (0..=m).map(|_| V::<N>::from_fn(|_, _| g.next())).collect();
     let mut ws = BvpWorkspace::<N, 64>::new_boxed();
+    // Before a factorization there is no boundary step.
+    let (el, er) = (
+        V::<N>::from_fn(|_, _| g.next()),
+        V::<N>::from_fn(|_, _| g.next()),
+    );
+    assert!(ws.boundary_step(&el, &er).is_err());
     ws.assemble(&mut prob, 0.0, 2.0, &y).unwrap();
     let n = ws.system_size();
     let mut a = Mat::<f64>::zeros(n, n);
@@ -481,11 +487,30 @@ fn dense_vs_block<const N: usize>(seed: u64, nl: usize, m: usize) -> f64 {
         }
     }
     assert!(ws.step(m + 1).is_none());
-    diff / scale
+    // The boundary step: the same factors, a residual zero but for the end rows.
+    let mut bb = Mat::<f64>::zeros(n, 1);
+    for i in 0..nl {
+        bb.write(i, 0, -el[i]);
+    }
+    for i in 0..N - nl {
+        bb.write(nl + m * N + i, 0, -er[i]);
+    }
+    let xb = a.partial_piv_lu().solve(&bb);
+    ws.boundary_step(&el, &er).unwrap();
+    let (mut diff_b, mut scale_b) = (0.0_f64, 0.0_f64);
+    for k in 0..=m {
+        let d = ws.step(k).unwrap();
+        for j in 0..N {
+            let xd = xb.read(k * N + j, 0);
+            diff_b = diff_b.max((d[j] - xd).abs());
+            scale_b = scale_b.max(xd.abs());
+        }
+    }
+    (diff / scale).max(diff_b / scale_b)
 }
 
 #[test]
-fn block_step_equals_dense_lu() {
+fn block_step_and_boundary_step_equal_dense_lu() {
     let mut worst = 0.0_f64;
     for (seed, nl, m) in [(1, 4, 40), (2, 0, 40), (3, 10, 40), (4, 7, 1), (5, 3, 64)] {
         let rel = dense_vs_block::<10>(seed, nl, m);

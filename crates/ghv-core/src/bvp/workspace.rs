@@ -468,6 +468,48 @@ impl<const N: usize, const MAX_M: usize> BvpWorkspace<N, MAX_M> {
         Ok(())
     }
 
+    /// After [`Self::newton_step`]: the step `J0 dY = -E` of a residual that is zero in the
+    /// interior, `el` in the left rows (`0..n_left`) and `er` in the right ones (rows
+    /// `0..N - n_left` of `er`): how the chord step changes when only the boundary conditions
+    /// move (the interior residuals are the same, so no sweep). Read it with [`Self::step`];
+    /// the stored residual is then that one.
+    pub fn boundary_step(
+        &mut self,
+        el: &SVector<f64, N>,
+        er: &SVector<f64, N>,
+    ) -> Result<(), Error> {
+        if self.phase != PHASE_STEPPED {
+            return Err(Error::Invalid {
+                what: "BVP boundary step without a factored Jacobian",
+            });
+        }
+        let (m, nl) = (self.m, self.nl);
+        for st in &mut self.stages[..m] {
+            st.e.fill(0.0);
+        }
+        self.last.el.fill(0.0);
+        self.last.er.fill(0.0);
+        for i in 0..nl {
+            self.last.el[i] = el[i];
+        }
+        for i in 0..N - nl {
+            self.last.er[i] = er[i];
+        }
+        if self
+            .last
+            .el
+            .iter()
+            .chain(self.last.er.iter())
+            .any(|v| !v.is_finite())
+            || !block::solve(&mut self.stages[..m], &mut self.last, nl)
+        {
+            return Err(Error::NonFinite {
+                what: "BVP boundary step",
+            });
+        }
+        Ok(())
+    }
+
     fn factor_and_solve(&mut self) -> Result<(), FactorError> {
         let (m, nl) = (self.m, self.nl);
         // The linear system of Eq. (6.19), Eq. (6.21) and Eq. (6.23) for the Newton step.

@@ -30,7 +30,7 @@
 
 use super::problem::AscentProblem;
 use super::workspace::AscentWorkspace;
-use super::{split, Ascent, ControlSearch, Node, Target, I_NU, I_TF, NY};
+use super::{right_bc, split, Ascent, ControlSearch, Node, Target, I_NU, I_TF, NY};
 use crate::Error;
 
 /// d m_f / d (radius, speed, inclination, flight path) of the target, nondimensional: nu times
@@ -109,6 +109,47 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         self.linear_response(a, false)
     }
 
+    /// [`Self::linear_tf_step`] of `moved` less that of `solved` (the factored problem), per
+    /// unit of nothing (the caller divides by its move). Where the two differ only in their
+    /// boundary data (`x0`, `target`; the models, environment and settings the same), the
+    /// interior residuals are equal and the difference is the step of the boundary residuals'
+    /// change alone ([`BvpWorkspace::boundary_step`](crate::bvp::BvpWorkspace::boundary_step):
+    /// no residual sweep, and no cancellation against the solution's own residual); otherwise
+    /// a chord step of `moved` less `solved_step`, `solved`'s own ([`Self::linear_tf_step`]).
+    pub fn linear_tf_change(
+        &mut self,
+        solved: &Ascent<'_>,
+        moved: &Ascent<'_>,
+        solved_step: f64,
+    ) -> Result<f64, Error> {
+        if !same_interior(solved, moved) {
+            return Ok(self.linear_tf_step(moved)? - solved_step);
+        }
+        let m = self.intervals_in_use()?;
+        let (y0, yf) = (self.nodes[0], self.nodes[m]);
+        // E_0 = X(t0) - X_0 (Eq. (6.13)): its change is -(moved X_0 - solved X_0).
+        let mut el = Node::zeros();
+        for i in 0..7 {
+            el[i] = (y0[i] - moved.x0[i]) - (y0[i] - solved.x0[i]);
+        }
+        // The terminal conditions (Eq. (6.14)) at the final node with its control (the same
+        // for both: it depends on the node alone).
+        let ya: [f64; NY] = core::array::from_fn(|i| yf[i]);
+        let sol = self.controls[m];
+        let (mut rm, mut rs) = ([0.0; 12], [0.0; 12]);
+        let mut jac = [[0.0; NY]; 12];
+        right_bc(moved, &ya, &sol, &mut rm, &mut jac)?;
+        right_bc(solved, &ya, &sol, &mut rs, &mut jac)?;
+        let mut er = Node::zeros();
+        for i in 0..12 {
+            er[i] = rm[i] - rs[i];
+        }
+        self.bvp.boundary_step(&el, &er)?;
+        self.bvp.step(0).map(|s| s[I_TF]).ok_or(Error::Invalid {
+            what: "linear tf change: no step",
+        })
+    }
+
     fn linear_response(&mut self, a: &Ascent<'_>, factor: bool) -> Result<f64, Error> {
         a.validate()?;
         let m = self.m;
@@ -122,7 +163,7 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
         let saved = self.controls;
         // A moved problem's maximizers are the solution's moved continuously (the moves are
         // small): the local search from the solution's controls finds them at a fraction of
-        // the global search's cost (12 residual sweeps per set of sensitivities).
+        // the global search's cost (4 residual sweeps per set of sensitivities).
         let mut ascent = *a;
         if !factor {
             ascent.settings.control_search = ControlSearch::Local;
@@ -154,6 +195,19 @@ impl<const CAP: usize> AscentWorkspace<CAP> {
             what: "linear tf step: no Newton step",
         })
     }
+}
+
+/// Whether `a` and `b` have the same interior residuals: the same models (the same objects),
+/// environment, settings and fixed final time; only `x0` and `target` may differ.
+fn same_interior(a: &Ascent<'_>, b: &Ascent<'_>) -> bool {
+    let (ma, mb) = (&a.models, &b.models);
+    core::ptr::addr_eq(ma.atmosphere, mb.atmosphere)
+        && core::ptr::addr_eq(ma.aero, mb.aero)
+        && core::ptr::addr_eq(ma.engine, mb.engine)
+        && core::ptr::addr_eq(ma.wind, mb.wind)
+        && a.env == b.env
+        && a.settings == b.settings
+        && a.fixed_tf == b.fixed_tf
 }
 
 #[cfg(test)]

@@ -1481,3 +1481,70 @@ fn deferred_correction_reaches_the_extrapolated_mass_or_restores_the_midpoint_so
         m1 - reference
     );
 }
+
+/// The chord step's change under a boundary-only move (`linear_tf_change`: no residual sweep)
+/// is the difference of the two chord steps (`linear_tf_step` of each, each a full sweep) on
+/// the solved seed, for moves of the initial state and of the target; a move of a model (a
+/// different engine object) takes the sweep and equals that difference exactly.
+#[test]
+fn boundary_only_chord_change_equals_the_difference_of_chord_steps() {
+    use super::seed::seed_params;
+    use super::{load_seed, AscentWorkspace};
+    let fx = Fixture::new();
+    let calm = WindTable::default();
+    let models = Models {
+        wind: &calm,
+        ..fx.models()
+    };
+    let settings = OcpSettings::for_models(&models);
+    let solved = seed_params()
+        .ascent(models, Scales::new(280_000.0), &settings)
+        .unwrap();
+    let mut ws = AscentWorkspace::<101>::new_boxed();
+    load_seed(&mut ws, 100).unwrap();
+    assert!(ws
+        .solve(&solved, &default_bvp_settings())
+        .unwrap()
+        .converged());
+    ws.factor_linear_response(&solved).unwrap();
+    let dtf0 = ws.linear_tf_step(&solved).unwrap();
+    let e = 1e-6;
+    let mut moves = std::vec::Vec::new();
+    for i in [0, 3, 4, 6] {
+        let mut a = solved;
+        a.x0[i] += e;
+        moves.push(a);
+    }
+    for c in 0..4 {
+        let mut a = solved;
+        match c {
+            0 => a.target.radius += e,
+            1 => a.target.speed += e,
+            2 => a.target.inclination += e,
+            _ => a.target.flight_path += e,
+        }
+        moves.push(a);
+    }
+    let mut worst = 0.0_f64;
+    for a in &moves {
+        let fast = ws.linear_tf_change(&solved, a, dtf0).unwrap();
+        let swept = ws.linear_tf_step(a).unwrap() - dtf0;
+        // The swept difference carries the cancellation of the solution's own residual
+        // (~3e-11, against changes of ~1e-6): seen 3e-13 relative, asserted 1e-8.
+        let rel = (fast - swept).abs() / swept.abs();
+        assert!(swept.abs() > 1e-9 && rel < 1e-8, "{fast:e} vs {swept:e}");
+        worst = worst.max(rel);
+    }
+    std::println!("boundary-only chord change vs swept difference: worst relative {worst:e}");
+    let other = GhameEngine::default();
+    let moved = Ascent {
+        models: Models {
+            engine: &other,
+            ..models
+        },
+        ..solved
+    };
+    let fallback = ws.linear_tf_change(&solved, &moved, dtf0).unwrap();
+    let swept = ws.linear_tf_step(&moved).unwrap() - dtf0;
+    assert_eq!(fallback, swept);
+}
