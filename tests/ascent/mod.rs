@@ -31,11 +31,12 @@ pub(crate) enum Interp {
 }
 
 /// Samples a uniform-grid history `v` (M+1 values over tau in [0, 1]) at `tau`.
-fn sample(v: &[f64], tau: f64, how: Interp) -> f64 {
+fn sample(v: &[f64], taus: &[f64], tau: f64, how: Interp) -> f64 {
     let m = v.len() - 1;
-    let s = (tau.clamp(0.0, 1.0)) * m as f64;
-    let k = (s.floor() as usize).min(m - 1);
-    let u = s - k as f64;
+    // The interval of tau among the node times (uniform or not), and where in it.
+    let tau = tau.clamp(0.0, 1.0);
+    let k = taus.partition_point(|&t| t <= tau).clamp(1, m) - 1;
+    let u = (tau - taus[k]) / (taus[k + 1] - taus[k]);
     match how {
         Interp::Linear => v[k] + u * (v[k + 1] - v[k]),
         Interp::Cubic => {
@@ -81,6 +82,8 @@ pub(crate) struct Replay {
     alpha: Vec<f64>,
     /// Node roll about the relative velocity (rad), unwrapped to be continuous.
     roll: Vec<f64>,
+    /// Node times over the final time (the grid's; uniform or not).
+    taus: Vec<f64>,
     /// RK4 steps (fixed, so the terminal state is smooth in tf).
     steps: usize,
 }
@@ -113,6 +116,7 @@ impl Replay {
             }
         }
         let tf_s = sol.final_time_s;
+        let taus = sol.histories["time_s"].iter().map(|t| t / tf_s).collect();
         Self {
             models: ModelSet::default(),
             env,
@@ -120,6 +124,7 @@ impl Replay {
             tf_s,
             alpha,
             roll,
+            taus,
             steps: (tf_s / step_s).ceil() as usize,
         }
     }
@@ -157,7 +162,10 @@ impl Replay {
 
     /// The node controls, interpolated.
     pub(crate) fn control(&self, tau: f64, how: Interp) -> (f64, f64) {
-        (sample(&self.alpha, tau, how), sample(&self.roll, tau, how))
+        (
+            sample(&self.alpha, &self.taus, tau, how),
+            sample(&self.roll, &self.taus, tau, how),
+        )
     }
 }
 

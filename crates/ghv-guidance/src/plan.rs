@@ -13,6 +13,7 @@ use ghv_core::ocp::{
     split, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
     ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
     Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
+    wrap,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -612,6 +613,15 @@ struct Done {
     mix_eps: f64,
 }
 
+/// The roll turn (rad) between neighbouring intervals' controls above which
+/// [`Planner::cluster_reversals`] re-solves on a clustered grid (envelope draws: the RK4
+/// re-flight misses from 1.03 rad up, passes up to 0.75).
+pub const REVERSAL_TURN: f64 = 0.8;
+/// The clustered grid's refinement at a reversal ([`ghv_core::ocp::ClusteredGrid::depth`]).
+pub const REVERSAL_DEPTH: f64 = 0.9;
+/// The clustered grid's zone width ([`ghv_core::ocp::ClusteredGrid::width`], a fraction of the nodes).
+pub const REVERSAL_WIDTH: f64 = 0.05;
+
 /// The layer-corner widths (m) a cold solve's exact polish steps through where it stalls
 /// ([`Planner::cold_smoothed_first`]); the solution is returned on the last.
 pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
@@ -694,6 +704,9 @@ pub struct Planner {
     /// candidate is checked against ([`COLD_EXACT_RETRY_ITERATIONS`] by default; 0: no check,
     /// the candidate is returned).
     pub exact_retry_iterations: usize,
+    /// Re-solve a solution on the uniform grid whose roll reverses inside an interval on a grid
+    /// clustered there ([`Planner::cluster_reversals`]; true by default).
+    pub cluster_reversals: bool,
 }
 
 impl Default for Planner {
@@ -712,6 +725,7 @@ impl Planner {
             verbose: false,
             grid: Grid::Uniform,
             exact_retry_iterations: COLD_EXACT_RETRY_ITERATIONS,
+            cluster_reversals: true,
         }
     }
 
@@ -859,6 +873,11 @@ impl Planner {
             mix_eps: done.mix_eps,
             ..control_settings(goal, done.max_roll, &set.models())
         };
+        if let Some((r, note)) = self.cluster_reversals(set, goal, scales, &settings)? {
+            done.iterations += r.iterations;
+            done.last = r;
+            done.start.push_str(&note);
+        }
         let mut corrected = false;
         if sc.solver.deferred_correction == Some(true) {
             let t0 = std::time::Instant::now();
@@ -889,6 +908,83 @@ impl Planner {
         sol.start = done.start;
         sol.solve_time_ms = done.elapsed_ms;
         Ok(sol)
+    }
+
+    /// Where the solution on the uniform grid turns its roll by more than [`REVERSAL_TURN`]
+    /// between neighbouring intervals (a reversal inside an interval, which the midpoint rule
+    /// does not resolve: the RK4 re-flight of the solution's control law misses by 0.05-2 kft),
+    /// the solution re-solved on a grid clustered at the (at most two) largest reversals
+    /// ([`REVERSAL_DEPTH`], [`REVERSAL_WIDTH`]): the Newton solve's report and the start note.
+    /// `None` (the workspace as it was) where there is none, the grid is not uniform, or the
+    /// clustered solve does not converge.
+    fn cluster_reversals(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        settings: &OcpSettings,
+    ) -> Result<Option<(BvpReport, String)>, PlanError> {
+        let m = self.ws.m;
+        if !self.cluster_reversals || !self.ws.grid.is_uniform() || m < 4 {
+            return Ok(None);
+        }
+        // Runs of intervals whose roll turns by more than half the threshold into the next:
+        // each run's largest turn and the node it is at (between midpoints k and k + 1).
+        let turn = |c: &[ControlSolution], k: usize| wrap(c[k + 1].roll - c[k].roll).abs();
+        let mut peaks: Vec<(f64, usize)> = Vec::new();
+        let mut k = 0;
+        while k + 1 < m {
+            if turn(&self.ws.controls, k) > 0.5 * REVERSAL_TURN {
+                let mut best = (turn(&self.ws.controls, k), k + 1);
+                while k + 1 < m && turn(&self.ws.controls, k) > 0.5 * REVERSAL_TURN {
+                    let t = turn(&self.ws.controls, k);
+                    if t > best.0 {
+                        best = (t, k + 1);
+                    }
+                    k += 1;
+                }
+                peaks.push(best);
+            }
+            k += 1;
+        }
+        peaks.retain(|p| p.0 > REVERSAL_TURN);
+        if peaks.is_empty() {
+            return Ok(None);
+        }
+        peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+        peaks.truncate(2);
+        let tau = [
+            peaks[0].1 as f64 / m as f64,
+            peaks.get(1).map_or(0.5, |p| p.1 as f64 / m as f64),
+        ];
+        let depth = [
+            REVERSAL_DEPTH,
+            if peaks.len() > 1 { REVERSAL_DEPTH } else { 0.0 },
+        ];
+        let grid = Grid::clustered_at(tau, depth, REVERSAL_WIDTH)?;
+        let (nodes, controls) = (
+            self.ws.nodes[..=m].to_vec(),
+            self.ws.controls[..=m].to_vec(),
+        );
+        self.ws.grid = grid;
+        self.ws.load_on(&nodes, None, Grid::Uniform, m)?;
+        let r = self.polish(set, goal, scales, settings, "reversal grid")?;
+        if !r.converged() {
+            self.ws.grid = Grid::Uniform;
+            self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+            return Ok(None);
+        }
+        let at: Vec<String> = peaks
+            .iter()
+            .map(|p| format!("{:.3}", p.1 as f64 / m as f64))
+            .collect();
+        Ok(Some((
+            r,
+            format!(
+                "; re-solved on a grid clustered at its roll reversals (t / tf = {})",
+                at.join(", ")
+            ),
+        )))
     }
 
     /// The scenario's extremal families, each solved from its own start, all reported

@@ -194,6 +194,7 @@ impl Nominal {
         // The guidance loads the plan's nodes as uniform-grid nodes and flies its controls at
         // uniform midpoint times (`flight_plan`): plan it on that grid whatever the default.
         planner.grid = ghv_core::ocp::Grid::Uniform;
+        planner.cluster_reversals = false;
         let solution = planner.solve(sc, None)?;
         Ok(Self {
             solution,

@@ -43,7 +43,7 @@ fn derivative(
     let ya: [f64; NY] = core::array::from_fn(|i| y[i]);
     let (out, sol) = optimal_rhs(a, &ya, roll)?;
     let mut f = Node::from_column_slice(&out);
-    if let Grid::Graded(_) = grid {
+    if !grid.is_uniform() {
         f *= grid.rate(sigma);
     }
     Ok((f, sol))

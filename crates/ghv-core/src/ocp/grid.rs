@@ -16,6 +16,12 @@
 //! b e^(-(1-sigma)/w)) / N`, `N` normalizing `g(1) = 1`; at `sigma = 0` the step is
 //! `(1 - a - b e^(-1/w)) / N` of the uniform one, over a width of about `w` of the nodes
 //! (likewise `b` at the end). Closed form but the inverse (bisection, capped).
+//!
+//! A clustered grid is dense around up to two interior times instead (roll reversals that the
+//! uniform grid puts inside one interval): `g'(sigma) = (1 - sum_i c_i sech^2((sigma -
+//! sigma_i) / w)) / N`, steps about `1 - c_i` of the uniform one at `sigma_i` over about `w`
+//! of the nodes, the integral `sigma - sum_i c_i w (tanh((sigma - sigma_i) / w) + tanh(sigma_i
+//! / w))` in closed form.
 
 use crate::Error;
 
@@ -45,6 +51,20 @@ impl Default for GradedGrid {
     }
 }
 
+/// Parameters of [`Grid::Clustered`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClusteredGrid {
+    /// Centres `sigma_i` in [0, 1] of the dense zones, in the grid variable (see
+    /// [`Grid::clustered_at`] for centres in scaled time).
+    pub at: [f64; 2],
+    /// Refinements `c_i` in [0, 0.99] (0: no zone; where the zones overlap the node density
+    /// `1 - sum_i c_i sech^2` must stay above 0.01): the steps at a centre are about `1 - c_i`
+    /// of the uniform one.
+    pub depth: [f64; 2],
+    /// Width `w` of the dense zones, as a fraction of the nodes (0.001-0.5).
+    pub width: f64,
+}
+
 /// Node placement in scaled time.
 ///
 /// `#[repr(C, u8)]`: the all-zero bit pattern is [`Grid::Uniform`], so zero-filled workspaces
@@ -57,6 +77,8 @@ pub enum Grid {
     Uniform = 0,
     /// Dense at the ends: node `k` at `tau = g(k / M)` (see the module doc).
     Graded(GradedGrid) = 1,
+    /// Dense around one interior time: node `k` at `tau = g(k / M)` (see the module doc).
+    Clustered(ClusteredGrid) = 2,
 }
 
 impl Grid {
@@ -77,7 +99,77 @@ impl Grid {
                 });
             }
         }
+        if let Grid::Clustered(c) = self {
+            for i in 0..2 {
+                Error::in_range("grid cluster centre", c.at[i], 0.0, 1.0)?;
+                Error::in_range("grid cluster depth", c.depth[i], 0.0, 0.99)?;
+            }
+            Error::in_range("grid cluster width", c.width, 0.001, 0.5)?;
+            // The density 1 - sum_i c_i sech^2 is smallest at a centre or between the two
+            // (where they overlap): sampled there and every 1e-3.
+            let d = |s: f64| {
+                let mut d = 1.0;
+                for i in 0..2 {
+                    let sech = 1.0 / libm::cosh((s - c.at[i]) / c.width);
+                    d -= c.depth[i] * sech * sech;
+                }
+                d
+            };
+            let mid = 0.5 * (c.at[0] + c.at[1]);
+            let lowest = (0..=1000)
+                .map(|j| d(j as f64 / 1000.0))
+                .chain([d(c.at[0]), d(c.at[1]), d(mid)])
+                .fold(f64::INFINITY, f64::min);
+            if !(lowest >= 0.01) {
+                return Err(Error::Invalid {
+                    what: "grid clusters overlap too deeply (node density must stay positive)",
+                });
+            }
+        }
         Ok(())
+    }
+
+    /// Whether node `k` sits at `k / M` (the BVP's variable is scaled time itself).
+    pub fn is_uniform(&self) -> bool {
+        matches!(self, Grid::Uniform)
+    }
+
+    /// A [`Grid::Clustered`] whose dense zones are centred at scaled times `tau` in [0, 1]
+    /// (each `at_i` solved from `g(at_i) = tau_i` by bisection, at most 60 halvings, the two in
+    /// turn over at most 8 sweeps: they couple only through the normalization), or an error
+    /// naming the bad parameter.
+    pub fn clustered_at(tau: [f64; 2], depth: [f64; 2], width: f64) -> Result<Self, Error> {
+        let mut c = ClusteredGrid {
+            at: tau,
+            depth,
+            width,
+        };
+        for t in tau {
+            Error::in_range("grid cluster time", t, 0.0, 1.0)?;
+        }
+        Grid::Clustered(c).validate()?;
+        for _ in 0..8 {
+            let before = c.at;
+            for i in 0..2 {
+                // g(at_i) - tau_i is -tau_i at at_i = 0, 1 - tau_i at 1, continuous in at_i.
+                let (mut lo, mut hi) = (0.0, 1.0);
+                for _ in 0..60 {
+                    c.at[i] = 0.5 * (lo + hi);
+                    if Grid::Clustered(c).time(c.at[i]) < tau[i] {
+                        lo = c.at[i];
+                    } else {
+                        hi = c.at[i];
+                    }
+                    if hi - lo < 1e-15 {
+                        break;
+                    }
+                }
+            }
+            if (0..2).all(|i| libm::fabs(c.at[i] - before[i]) < 1e-14) {
+                break;
+            }
+        }
+        Ok(Grid::Clustered(c))
     }
 
     /// The unnormalized stretching `G(sigma)` and its value at 1.
@@ -87,11 +179,22 @@ impl Grid {
             - g.end * w * (libm::exp(-(1.0 - s) / w) - libm::exp(-1.0 / w))
     }
 
+    /// The unnormalized stretching of a clustered grid.
+    fn raw_clustered(c: &ClusteredGrid, s: f64) -> f64 {
+        let w = c.width;
+        let mut g = s;
+        for i in 0..2 {
+            g -= c.depth[i] * w * (libm::tanh((s - c.at[i]) / w) + libm::tanh(c.at[i] / w));
+        }
+        g
+    }
+
     /// Scaled time `tau = g(sigma)` of the grid variable `sigma` in [0, 1].
     pub fn time(&self, sigma: f64) -> f64 {
         match self {
             Grid::Uniform => sigma,
             Grid::Graded(g) => Self::raw(g, sigma) / Self::raw(g, 1.0),
+            Grid::Clustered(c) => Self::raw_clustered(c, sigma) / Self::raw_clustered(c, 1.0),
         }
     }
 
@@ -104,6 +207,14 @@ impl Grid {
                 (1.0 - g.start * libm::exp(-sigma / w) - g.end * libm::exp(-(1.0 - sigma) / w))
                     / Self::raw(g, 1.0)
             }
+            Grid::Clustered(c) => {
+                let mut d = 1.0;
+                for i in 0..2 {
+                    let sech = 1.0 / libm::cosh((sigma - c.at[i]) / c.width);
+                    d -= c.depth[i] * sech * sech;
+                }
+                d / Self::raw_clustered(c, 1.0)
+            }
         }
     }
 
@@ -112,7 +223,7 @@ impl Grid {
     pub fn sigma(&self, tau: f64) -> f64 {
         match self {
             Grid::Uniform => tau,
-            Grid::Graded(_) => {
+            Grid::Graded(_) | Grid::Clustered(_) => {
                 let tau = tau.clamp(0.0, 1.0);
                 let (mut lo, mut hi) = (0.0, 1.0);
                 for _ in 0..60 {
@@ -135,7 +246,7 @@ impl Grid {
     pub fn node_time(&self, k: usize, m: usize) -> f64 {
         match self {
             Grid::Uniform => k as f64 / m as f64,
-            Grid::Graded(_) => self.time(k as f64 / m as f64),
+            _ => self.time(k as f64 / m as f64),
         }
     }
 
@@ -144,7 +255,7 @@ impl Grid {
     pub fn midpoint_time(&self, k: usize, m: usize) -> f64 {
         match self {
             Grid::Uniform => (k as f64 + 0.5) / m as f64,
-            Grid::Graded(_) => self.time((k as f64 + 0.5) / m as f64),
+            _ => self.time((k as f64 + 0.5) / m as f64),
         }
     }
 }

@@ -75,9 +75,9 @@ pub use cold_start::{
     ColdStartSettings, ColdStartStatus, NoLog,
 };
 pub use continuation::{ContinuationReport, ContinuationSettings, ContinuationStatus, Predictor};
-pub use control::{hamiltonian, local_control, optimal_control, ControlSolution};
+pub use control::{hamiltonian, local_control, optimal_control, wrap, ControlSolution};
 pub use feasibility::{check_reachable, FeasibilitySettings, Infeasibility, Reachability};
-pub use grid::{GradedGrid, Grid};
+pub use grid::{ClusteredGrid, GradedGrid, Grid};
 pub use params::{goal_eps_roll, Params, PLANAR_EPS_ROLL};
 pub use problem::{cold_bvp_settings, default_bvp_settings, warm_bvp_settings, AscentProblem};
 pub use secant::{SecantReport, SecantStatus};

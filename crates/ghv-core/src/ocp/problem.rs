@@ -84,7 +84,7 @@ impl AscentProblem<'_, '_> {
             }
         }
         // On a graded grid both scale by g'(sigma), as in `rhs`.
-        if let Grid::Graded(_) = self.grid {
+        if !self.grid.is_uniform() {
             let rate = self.grid.rate(t);
             *f *= rate;
             *j *= rate;
@@ -141,7 +141,7 @@ impl BvpProblem<NY> for AscentProblem<'_, '_> {
         *f = Node::from_column_slice(&out);
         // On a graded grid the BVP's variable is sigma with tau = g(sigma): dy/dsigma =
         // g'(sigma) dy/dtau (`grid.rs`; the uniform grid multiplies by nothing).
-        if let Grid::Graded(_) = self.grid {
+        if !self.grid.is_uniform() {
             *f *= self.grid.rate(t);
         }
         self.shift(k, f);
