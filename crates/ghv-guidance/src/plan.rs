@@ -453,8 +453,7 @@ fn factor_moved(set: &ModelSet, j: usize, e: f64) -> ModelSet {
 /// The sensitivities of the converged solution in `ws` (see [`Sensitivities`] and
 /// `ghv_core::ocp::sensitivity`): explicit terms (P(t0) . dx0/dc, nu . dPsi/dc, the adjoint
 /// integral) plus H_bar dtf/dc, the term of the discrete problem's final-time condition.
-/// The adjoint sum weighs the uniform grid's intervals: on a graded `Planner::grid` the factor
-/// rows are approximate (left for later; scenarios and `ghv simulate` use the uniform grid).
+/// The adjoint sum weighs each interval by its step on the solution's grid.
 ///
 /// The initial state x0 is a closed-form function of the interface inputs (position and
 /// velocity from altitude, speed, angles; the Earth-relative conversion; the launch azimuth);
@@ -512,7 +511,7 @@ fn sensitivities(
         .iter()
         .map(|n| ghv_core::ocp::Node::from_column_slice(n))
         .collect();
-    let (factors, h_bar) = ghv_core::ocp::adjoint_integral::<3>(&node_vecs, |k, x, p| {
+    let (factors, h_bar) = ghv_core::ocp::adjoint_integral::<3>(&node_vecs, ws.grid, |k, x, p| {
         let hint = hints.get(k).copied().unwrap_or(0.0);
         let sol = optimal_control(&models, env, settings, x, p, hint)?;
         let u = Control {
@@ -961,19 +960,41 @@ impl Planner {
             REVERSAL_DEPTH,
             if peaks.len() > 1 { REVERSAL_DEPTH } else { 0.0 },
         ];
-        let grid = Grid::clustered_at(tau, depth, REVERSAL_WIDTH)?;
         let (nodes, controls) = (
             self.ws.nodes[..=m].to_vec(),
             self.ws.controls[..=m].to_vec(),
         );
-        self.ws.grid = grid;
-        self.ws.load_on(&nodes, None, Grid::Uniform, m)?;
-        let r = self.polish(set, goal, scales, settings, "reversal grid")?;
-        if !r.converged() {
+        // The whole refinement at once, else in thirds (a continuation in the grid, each step
+        // from the last one's solution: a sharp reversal's resampled start can stall Newton).
+        let mut r = None;
+        let mut iterations = 0;
+        for ladder in [&[1.0][..], &[1.0 / 3.0, 2.0 / 3.0, 1.0]] {
+            self.ws.grid = Grid::Uniform;
+            self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+            let mut ok = true;
+            for &f in ladder {
+                let grid = Grid::clustered_at(tau, [f * depth[0], f * depth[1]], REVERSAL_WIDTH)?;
+                let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
+                self.ws.grid = grid;
+                self.ws.load_on(&before, None, from, m)?;
+                let p = self.polish(set, goal, scales, settings, "reversal grid")?;
+                iterations += p.iterations;
+                ok = p.converged();
+                r = Some(p);
+                if !ok {
+                    break;
+                }
+            }
+            if ok {
+                break;
+            }
+        }
+        let Some(mut r) = r.filter(|r| r.converged()) else {
             self.ws.grid = Grid::Uniform;
             self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
             return Ok(None);
-        }
+        };
+        r.iterations = iterations;
         let at: Vec<String> = peaks
             .iter()
             .map(|p| format!("{:.3}", p.1 as f64 / m as f64))

@@ -30,7 +30,7 @@
 
 use super::problem::AscentProblem;
 use super::workspace::AscentWorkspace;
-use super::{right_bc, split, Ascent, ControlSearch, Node, Target, I_NU, I_TF, NY};
+use super::{right_bc, split, Ascent, ControlSearch, Grid, Node, Target, I_NU, I_TF, NY};
 use crate::Error;
 
 /// d m_f / d (radius, speed, inclination, flight path) of the target, nondimensional: nu times
@@ -57,11 +57,13 @@ pub fn target_gradient(t: &Target, yf: &[f64; NY]) -> [f64; 4] {
 
 /// The adjoint integral of K model parameters, integral of P . df/dtheta dt (nondimensional
 /// time), as the midpoint sum of the solver's grid: sum over intervals k of
-/// (tf / M) P_mid . df/dtheta(x_mid, u_k); and H_bar, the midpoint mean of P . f. `df` gets the
-/// interval index, the midpoint state and costate, and returns f and df/dtheta_j for each
-/// parameter there (it finds the midpoint control itself).
+/// h_k P_mid . df/dtheta(x_mid, u_k), h_k = tf g'(sigma_k) / M the interval's step on `grid`
+/// (tf / M on the uniform one); and H_bar, the same weighted mean of P . f (the discrete
+/// problem's tf condition). `df` gets the interval index, the midpoint state and costate, and
+/// returns f and df/dtheta_j for each parameter there (it finds the midpoint control itself).
 pub fn adjoint_integral<const K: usize>(
     nodes: &[Node],
+    grid: Grid,
     mut df: impl FnMut(usize, &[f64; 7], &[f64; 7]) -> Result<([f64; 7], [[f64; 7]; K]), Error>,
 ) -> Result<([f64; K], f64), Error> {
     let m = nodes.len().saturating_sub(1);
@@ -71,15 +73,17 @@ pub fn adjoint_integral<const K: usize>(
         });
     }
     let tf = nodes[m][I_TF];
-    let h = tf / m as f64;
     let mut out = [0.0; K];
     let mut h_bar = 0.0;
     for k in 0..m {
+        // The step of Eq. (6.12) on the grid (`grid.rs`: h_k = g'(sigma_mid) / M in tau).
+        let w = grid.rate((k as f64 + 0.5) / m as f64) / m as f64;
+        let h = tf * w;
         let mid: [f64; NY] = core::array::from_fn(|i| 0.5 * (nodes[k][i] + nodes[k + 1][i]));
         let (x, p) = split(&mid);
         let (f, d) = df(k, &x, &p)?;
         // Eq. (4.4): H = P . f at the midpoint.
-        h_bar += (0..7).map(|i| p[i] * f[i]).sum::<f64>() / m as f64;
+        h_bar += (0..7).map(|i| p[i] * f[i]).sum::<f64>() * w;
         for (j, dj) in d.iter().enumerate() {
             let s: f64 = (0..7).map(|i| p[i] * dj[i]).sum();
             out[j] += h * s;
