@@ -305,6 +305,51 @@ mod tests {
         }
     }
 
+    /// A clustered grid is a monotone map whose rate is its derivative (central differences),
+    /// with steps `1 - c` of the uniform one (to the normalization) at its centres, which
+    /// `clustered_at` puts at the scaled times asked; bad parameters are errors.
+    #[test]
+    fn clustered_grid_is_dense_at_the_times_asked() {
+        let (tau, depth, w) = ([0.1, 0.44], [0.9, 0.9], 0.05);
+        let g = Grid::clustered_at(tau, depth, w).unwrap();
+        let Grid::Clustered(c) = g else {
+            panic!("not clustered: {g:?}");
+        };
+        for i in 0..2 {
+            assert!((g.time(c.at[i]) - tau[i]).abs() < 1e-13, "{i}: {c:?}");
+        }
+        assert_eq!(g.time(0.0), 0.0);
+        assert!((g.time(1.0) - 1.0).abs() < 1e-15);
+        let n = Grid::raw_clustered(&c, 1.0);
+        let m = 100;
+        let steps: Vec<f64> = (0..m)
+            .map(|k| g.node_time(k + 1, m) - g.node_time(k, m))
+            .collect();
+        assert!(steps.iter().all(|&h| h > 0.0));
+        // At a centre the density is 1 - c less the other zone's tail (sech^2 of 6.8 widths).
+        for i in 0..2 {
+            let other = 1.0 / libm::cosh((c.at[i] - c.at[1 - i]) / w);
+            let d = 1.0 - depth[i] - depth[1 - i] * other * other;
+            assert!((g.rate(c.at[i]) * n - d).abs() < 1e-15);
+        }
+        let dense = steps.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(dense < 0.12 * steps[75], "{dense} vs {}", steps[75]);
+        for k in 0..=40 {
+            let s = k as f64 / 40.0;
+            let d = 1e-6;
+            let (a, b) = ((s - d).max(0.0), (s + d).min(1.0));
+            let fd = (g.time(b) - g.time(a)) / (b - a);
+            assert!((g.rate(s) - fd).abs() < 1e-6, "{s}: {} vs {fd}", g.rate(s));
+            assert!((g.sigma(g.time(s)) - s).abs() < 1e-14, "{s}");
+        }
+        // Overlapping zones too deep, a depth, width or time out of range: errors.
+        assert!(Grid::clustered_at([0.3, 0.3], [0.6, 0.6], w).is_err());
+        assert!(Grid::clustered_at([0.3, 0.6], [1.0, 0.0], w).is_err());
+        assert!(Grid::clustered_at([0.3, 0.6], [0.5, 0.5], 0.0).is_err());
+        assert!(Grid::clustered_at([f64::NAN, 0.6], [0.5, 0.5], w).is_err());
+        assert!(Grid::clustered_at([0.3, 1.5], [0.5, 0.5], w).is_err());
+    }
+
     #[test]
     fn invalid_grids_are_errors_and_zero_bytes_are_uniform() {
         for (a, b, w) in [
