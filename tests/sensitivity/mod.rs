@@ -410,11 +410,12 @@ fn midpoint_reflight(sc: &Scenario, s: &Solution, max_bank_deg: f64) -> ([f64; 4
     };
     let m = s.nodes.len() - 1;
     let tf = s.nodes[m][ghv_core::ocp::I_TF];
-    let h = tf / m as f64;
     let mut x = p.initial_state().expect("initial state");
     let mut hint = 0.0;
     let mut t = 0.0;
     for k in 0..m {
+        // The interval's step on the solution's grid (uniform or not).
+        let h = tf * (s.grid.node_time(k + 1, m) - s.grid.node_time(k, m));
         let mid: Vec<f64> = (0..19)
             .map(|i| 0.5 * (s.nodes[k][i] + s.nodes[k + 1][i]))
             .collect();

@@ -10,8 +10,9 @@
 //!   onto it in warm steps towards 8.5 deg (the alpha-bound gap of issue 11).
 //!
 //! `cargo run --release -p ghv-guidance --example envelope_draws -- [--seed S] [--n N]
-//! [--survey | --gap HF] [--smooth] [--verbose] [K ...]` (no K: every draw of the N; `--smooth`
-//! plans on `ModelSet::smoothed`; `--verbose` prints each continuation step).
+//! [--survey | --gap HF] [--smooth] [--corrected] [--verbose] [K ...]` (no K: every draw of the
+//! N; `--smooth` plans on `ModelSet::smoothed`; `--corrected` asks each draw's deferred
+//! correction, as the envelope test does; `--verbose` prints each continuation step).
 
 use ghv_core::ocp::atlas::{nearest_entries, ATLAS};
 use ghv_guidance::atlas::{atlas_params, envelope_scenarios};
@@ -26,6 +27,7 @@ fn main() {
     let mut gap_down: Option<f64> = None;
     let mut smooth = false;
     let mut verbose = false;
+    let mut corrected = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -33,6 +35,7 @@ fn main() {
             "--survey" => survey = true,
             "--smooth" => smooth = true,
             "--verbose" => verbose = true,
+            "--corrected" => corrected = true,
             "--gap" => gap = args.next().and_then(|v| v.parse().ok()),
             "--gap-down" => {
                 gap_down = args.next().and_then(|v| v.parse().ok());
@@ -49,7 +52,12 @@ fn main() {
         run_gap_down(hf);
         return;
     }
-    let draws = envelope_scenarios(seed, n);
+    let mut draws = envelope_scenarios(seed, n);
+    if corrected {
+        for sc in &mut draws {
+            sc.solver.deferred_correction = Some(true);
+        }
+    }
     if survey {
         run_survey(&draws, &pick);
         return;

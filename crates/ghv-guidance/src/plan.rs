@@ -10,10 +10,9 @@ use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
     check_reachable, cold_bvp_settings, cold_start, goal_eps_roll, optimal_control, solve_cold,
-    split, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
-    ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
-    Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
-    wrap,
+    split, wrap, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport,
+    ColdStartSettings, ContinuationSettings, ControlSolution, FeasibilitySettings, Grid,
+    Infeasibility, OcpSettings, Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -951,6 +950,13 @@ impl Planner {
             return Ok(None);
         }
         peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+        // Two zones closer than a few widths are one (their overlap would empty the nodes).
+        let apart = |a: usize, b: usize| a.abs_diff(b) as f64 / m as f64 > 4.0 * REVERSAL_WIDTH;
+        if peaks.len() > 1 && !apart(peaks[0].1, peaks[1].1) {
+            let first = peaks[0];
+            peaks.retain(|p| apart(p.1, first.1));
+            peaks.insert(0, first);
+        }
         peaks.truncate(2);
         let tau = [
             peaks[0].1 as f64 / m as f64,
@@ -965,35 +971,54 @@ impl Planner {
             self.ws.controls[..=m].to_vec(),
         );
         // The whole refinement at once, else in thirds (a continuation in the grid, each step
-        // from the last one's solution: a sharp reversal's resampled start can stall Newton).
-        let mut r = None;
+        // from the last one's solution: a sharp reversal's resampled start can stall Newton),
+        // keeping the deepest that converged.
+        let mut kept: Option<(BvpReport, f64, Grid, Vec<ghv_core::ocp::Node>)> = None;
         let mut iterations = 0;
         for ladder in [&[1.0][..], &[1.0 / 3.0, 2.0 / 3.0, 1.0]] {
             self.ws.grid = Grid::Uniform;
             self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
-            let mut ok = true;
             for &f in ladder {
-                let grid = Grid::clustered_at(tau, [f * depth[0], f * depth[1]], REVERSAL_WIDTH)?;
+                // A grid the parameters cannot make (never, with the zones apart): no step.
+                let Ok(grid) =
+                    Grid::clustered_at(tau, [f * depth[0], f * depth[1]], REVERSAL_WIDTH)
+                else {
+                    break;
+                };
                 let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
                 self.ws.grid = grid;
                 self.ws.load_on(&before, None, from, m)?;
                 let p = self.polish(set, goal, scales, settings, "reversal grid")?;
                 iterations += p.iterations;
-                ok = p.converged();
-                r = Some(p);
-                if !ok {
+                if !p.converged() {
                     break;
                 }
+                if kept.as_ref().is_none_or(|k| f > k.1) {
+                    kept = Some((p, f, grid, self.ws.nodes[..=m].to_vec()));
+                }
             }
-            if ok {
+            if kept.as_ref().is_some_and(|k| k.1 == 1.0) {
                 break;
             }
         }
-        let Some(mut r) = r.filter(|r| r.converged()) else {
+        let Some((mut r, f, grid, kept_nodes)) = kept else {
             self.ws.grid = Grid::Uniform;
             self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
             return Ok(None);
         };
+        // Its controls re-evaluated by the solve's last sweep: re-solve from its nodes.
+        self.ws.grid = grid;
+        self.ws.load_on(&kept_nodes, None, grid, m)?;
+        if f < 1.0 {
+            let p = self.polish(set, goal, scales, settings, "reversal grid")?;
+            iterations += p.iterations;
+            if !p.converged() {
+                self.ws.grid = Grid::Uniform;
+                self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+                return Ok(None);
+            }
+            r = p;
+        }
         r.iterations = iterations;
         let at: Vec<String> = peaks
             .iter()
@@ -1002,8 +1027,13 @@ impl Planner {
         Ok(Some((
             r,
             format!(
-                "; re-solved on a grid clustered at its roll reversals (t / tf = {})",
-                at.join(", ")
+                "; re-solved on a grid clustered at its roll reversals (t / tf = {}{})",
+                at.join(", "),
+                if f < 1.0 {
+                    format!(", {f:.2} of the refinement")
+                } else {
+                    String::new()
+                }
             ),
         )))
     }
