@@ -950,77 +950,67 @@ impl Planner {
             return Ok(None);
         }
         peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
-        // Two zones closer than a few widths are one (their overlap would empty the nodes).
-        let apart = |a: usize, b: usize| a.abs_diff(b) as f64 / m as f64 > 4.0 * REVERSAL_WIDTH;
-        if peaks.len() > 1 && !apart(peaks[0].1, peaks[1].1) {
-            let first = peaks[0];
-            peaks.retain(|p| apart(p.1, first.1));
-            peaks.insert(0, first);
-        }
         peaks.truncate(2);
-        let tau = [
-            peaks[0].1 as f64 / m as f64,
-            peaks.get(1).map_or(0.5, |p| p.1 as f64 / m as f64),
-        ];
-        let depth = [
-            REVERSAL_DEPTH,
-            if peaks.len() > 1 { REVERSAL_DEPTH } else { 0.0 },
-        ];
         let (nodes, controls) = (
             self.ws.nodes[..=m].to_vec(),
             self.ws.controls[..=m].to_vec(),
         );
-        // The whole refinement at once, else in thirds (a continuation in the grid, each step
-        // from the last one's solution: a sharp reversal's resampled start can stall Newton),
-        // keeping the deepest that converged.
-        let mut kept: Option<(BvpReport, f64, Grid, Vec<ghv_core::ocp::Node>)> = None;
+        // Both reversals refined, else the largest alone; each the whole refinement at once,
+        // else in thirds (a continuation in the grid, each step from the last one's solution:
+        // a sharp reversal's resampled start can stall Newton). The first to reach the whole
+        // refinement is kept, else the deepest partial one.
+        let mut kept: Option<(f64, usize, Grid, Vec<ghv_core::ocp::Node>)> = None;
         let mut iterations = 0;
-        for ladder in [&[1.0][..], &[1.0 / 3.0, 2.0 / 3.0, 1.0]] {
-            self.ws.grid = Grid::Uniform;
-            self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
-            for &f in ladder {
-                // A grid the parameters cannot make (never, with the zones apart): no step.
-                let Ok(grid) =
-                    Grid::clustered_at(tau, [f * depth[0], f * depth[1]], REVERSAL_WIDTH)
-                else {
-                    break;
-                };
-                let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
-                self.ws.grid = grid;
-                self.ws.load_on(&before, None, from, m)?;
-                let p = self.polish(set, goal, scales, settings, "reversal grid")?;
-                iterations += p.iterations;
-                if !p.converged() {
-                    break;
+        'zones: for zones in (1..=peaks.len()).rev() {
+            let tau = [
+                peaks[0].1 as f64 / m as f64,
+                peaks.get(1).map_or(0.5, |p| p.1 as f64 / m as f64),
+            ];
+            let depth = [REVERSAL_DEPTH, if zones > 1 { REVERSAL_DEPTH } else { 0.0 }];
+            for ladder in [&[1.0][..], &[1.0 / 3.0, 2.0 / 3.0, 1.0]] {
+                self.ws.grid = Grid::Uniform;
+                self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+                for &f in ladder {
+                    // Zones that overlap too deeply for a valid grid: not these zones.
+                    let Ok(grid) =
+                        Grid::clustered_at(tau, [f * depth[0], f * depth[1]], REVERSAL_WIDTH)
+                    else {
+                        continue 'zones;
+                    };
+                    let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
+                    self.ws.grid = grid;
+                    self.ws.load_on(&before, None, from, m)?;
+                    let p = self.polish(set, goal, scales, settings, "reversal grid")?;
+                    iterations += p.iterations;
+                    if !p.converged() {
+                        break;
+                    }
+                    if kept.as_ref().is_none_or(|k| f > k.0) {
+                        kept = Some((f, zones, grid, self.ws.nodes[..=m].to_vec()));
+                    }
                 }
-                if kept.as_ref().is_none_or(|k| f > k.1) {
-                    kept = Some((p, f, grid, self.ws.nodes[..=m].to_vec()));
+                if kept.as_ref().is_some_and(|k| k.0 == 1.0) {
+                    break 'zones;
                 }
-            }
-            if kept.as_ref().is_some_and(|k| k.1 == 1.0) {
-                break;
             }
         }
-        let Some((mut r, f, grid, kept_nodes)) = kept else {
+        let Some((f, zones, grid, kept_nodes)) = kept else {
             self.ws.grid = Grid::Uniform;
             self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
             return Ok(None);
         };
-        // Its controls re-evaluated by the solve's last sweep: re-solve from its nodes.
+        // The kept solution back in the workspace, its controls re-evaluated by a solve.
         self.ws.grid = grid;
         self.ws.load_on(&kept_nodes, None, grid, m)?;
-        if f < 1.0 {
-            let p = self.polish(set, goal, scales, settings, "reversal grid")?;
-            iterations += p.iterations;
-            if !p.converged() {
-                self.ws.grid = Grid::Uniform;
-                self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
-                return Ok(None);
-            }
-            r = p;
+        let mut r = self.polish(set, goal, scales, settings, "reversal grid")?;
+        iterations += r.iterations;
+        if !r.converged() {
+            self.ws.grid = Grid::Uniform;
+            self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+            return Ok(None);
         }
         r.iterations = iterations;
-        let at: Vec<String> = peaks
+        let at: Vec<String> = peaks[..zones]
             .iter()
             .map(|p| format!("{:.3}", p.1 as f64 / m as f64))
             .collect();
