@@ -134,7 +134,14 @@ fn gap_envelope_cold_start() {
         "{:>3} {:>6} {:>7} {:>5} {:>7} {:>6} {:>7} {:>7} {:>6} {:>5} | {:>4} {:>6} {:>8} {:>9}  start / reason",
         "#", "lat", "lon", "inc", "h0", "v0", "w0", "hf", "vf", "amax", "conv", "its", "time ms", "W lb"
     );
+    // GHV_ENVELOPE_DRAWS=6,16: only those draws (to study them; the test asks for all).
+    let only: Option<Vec<usize>> = std::env::var("GHV_ENVELOPE_DRAWS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|k| k.trim().parse().ok()).collect());
     for (k, sc) in scenarios.iter().enumerate() {
+        if only.as_ref().is_some_and(|o| !o.contains(&k)) {
+            continue;
+        }
         let t0 = std::time::Instant::now();
         let r = planner.solve(sc, None);
         let ms = t0.elapsed().as_secs_f64() * 1e3;

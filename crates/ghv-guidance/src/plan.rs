@@ -615,6 +615,9 @@ struct Done {
 /// [`Planner::cluster_reversals`] re-solves on a clustered grid (envelope draws: the RK4
 /// re-flight misses from 1.03 rad up, passes up to 0.75).
 pub const REVERSAL_TURN: f64 = 0.8;
+/// The roll turn (rad) above which a second reversal is refined with the one beyond
+/// [`REVERSAL_TURN`] (the deferred correction's own limit for half an interval).
+pub const REVERSAL_TURN_SECOND: f64 = 0.5;
 /// The clustered grid's refinement at a reversal ([`ghv_core::ocp::ClusteredGrid::depth`]).
 pub const REVERSAL_DEPTH: f64 = 0.9;
 /// The clustered grid's zone width ([`ghv_core::ocp::ClusteredGrid::width`], a fraction of the nodes).
@@ -945,11 +948,12 @@ impl Planner {
             }
             k += 1;
         }
-        peaks.retain(|p| p.0 > REVERSAL_TURN);
-        if peaks.is_empty() {
+        peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+        if peaks.first().is_none_or(|p| p.0 <= REVERSAL_TURN) {
             return Ok(None);
         }
-        peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+        // With the grid re-made anyway, a second fast turn is refined too.
+        peaks.retain(|p| p.0 > REVERSAL_TURN_SECOND);
         peaks.truncate(2);
         let (nodes, controls) = (
             self.ws.nodes[..=m].to_vec(),
