@@ -3,10 +3,12 @@
 //! re-derived from its parents. Both are `#[ignore]`d (minutes in release); `.ci/run` runs the
 //! re-derivation, and skips `gap_envelope_cold_start`, named `gap_` because it fails while the
 //! gap lasts (since session 14 every one of its 40 draws converges, but the optimality checks
-//! do not all pass: since session 15, on the deferred-corrected solutions, the RK4 re-flight
-//! misses on 7 of 40, where a roll reversal inside an interval is not resolved or switches
-//! stay relaxed, and 5 re-targeted bumps end 0.03-0.8 lb heavier): run it with
-//! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`.
+//! do not all pass: since session 18, on the deferred-corrected solutions, the RK4 re-flight
+//! misses on 2 of 40 (11, whose switches stay relaxed; 15, whose correction does not
+//! converge), 2 re-targeted bumps end 0.04-0.37 lb heavier, and the bumps' re-targeting does
+//! not converge on 4): run it with
+//! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`
+//! (`GHV_ENVELOPE_DRAWS=6,16` for those draws only).
 
 use crate::ascent::{retarget, terminal_errors, Replay};
 use crate::common::assert_targets_met;

@@ -867,8 +867,10 @@ fn ascent_workspace_memory_bytes_is_its_size_and_formula() {
     assert_eq!(bvp, BvpWorkspace::<NY, CAP>::MEMORY_BYTES);
     assert_eq!(core::mem::size_of::<Node>(), 8 * NY);
     assert_eq!(core::mem::size_of::<ControlSolution>(), 72);
-    assert_eq!(bytes, bvp + 4 * 8 * NY * CAP + 2 * 72 * CAP + 8 + 32);
-    assert_eq!(bytes, 13_064 * CAP + 3_728); // 5.24 MB
+    // m, and the grid: its tag and the clustered grid's five numbers.
+    assert_eq!(core::mem::size_of::<Grid>(), 48);
+    assert_eq!(bytes, bvp + 4 * 8 * NY * CAP + 2 * 72 * CAP + 8 + 48);
+    assert_eq!(bytes, 13_064 * CAP + 3_744); // 5.24 MB
 }
 
 static mut STATIC_WS: core::mem::MaybeUninit<AscentWorkspace<101>> =

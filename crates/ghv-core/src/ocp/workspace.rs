@@ -15,7 +15,7 @@ use core::mem::MaybeUninit;
 /// The BVP workspace ([`BvpWorkspace::MEMORY_BYTES`]: `8 CAP (4*19^2 + 5*19) + 8 (19^2 + 5*19)
 /// + 40` bytes), four node arrays (`nodes` and the three of `prev`: 152 bytes a node), two
 /// control arrays (`controls`, `reference`: 72 bytes an entry) of `CAP` entries, `m` and the
-/// grid (32 bytes): `13,064 CAP + 3,728` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.24 MB for
+/// grid (56 bytes): `13,064 CAP + 3,744` bytes ([`AscentWorkspace::MEMORY_BYTES`]), 5.24 MB for
 /// `CAP = 401`.
 /// Build it once: [`AscentWorkspace::new_boxed`] (std) or [`AscentWorkspace::init_in`] in
 /// caller memory (a `static`, no std); nothing is allocated afterwards.
