@@ -264,6 +264,19 @@ impl Grid {
 mod tests {
     use super::*;
 
+    /// At `n + 1` points of [0, 1]: the rate is the map's derivative (central differences,
+    /// within `tol`) and `sigma` inverts `time`.
+    fn rate_is_the_derivative_and_sigma_inverts(g: &Grid, n: usize, tol: f64) {
+        for k in 0..=n {
+            let s = k as f64 / n as f64;
+            let d = 1e-6;
+            let (a, b) = ((s - d).max(0.0), (s + d).min(1.0));
+            let fd = (g.time(b) - g.time(a)) / (b - a);
+            assert!((g.rate(s) - fd).abs() < tol, "{s}: {} vs {fd}", g.rate(s));
+            assert!((g.sigma(g.time(s)) - s).abs() < 1e-14, "{s}");
+        }
+    }
+
     #[test]
     fn graded_grid_is_a_smooth_monotone_map_with_dense_ends() {
         let g = Grid::Graded(GradedGrid::default());
@@ -289,15 +302,7 @@ mod tests {
         assert!((g.rate(1.0) - (1.0 - d.end - d.start * e) / n).abs() < 1e-15);
         assert!((g.rate(0.5) * n - 1.0).abs() < 1e-3);
         assert!(steps[0] < 0.3 * steps[m / 2] && steps[m - 1] < steps[m / 2]);
-        // The rate is the derivative of the map (central differences) and the inverse inverts.
-        for k in 0..=20 {
-            let s = k as f64 / 20.0;
-            let d = 1e-6;
-            let (a, b) = ((s - d).max(0.0), (s + d).min(1.0));
-            let fd = (g.time(b) - g.time(a)) / (b - a);
-            assert!((g.rate(s) - fd).abs() < 5e-5, "{s}: {} vs {fd}", g.rate(s));
-            assert!((g.sigma(g.time(s)) - s).abs() < 1e-14, "{s}");
-        }
+        rate_is_the_derivative_and_sigma_inverts(&g, 20, 5e-5);
         // The uniform grid is the identity, exactly.
         let u = Grid::Uniform;
         for k in 0..=m {
@@ -334,14 +339,7 @@ mod tests {
         }
         let dense = steps.iter().cloned().fold(f64::INFINITY, f64::min);
         assert!(dense < 0.12 * steps[75], "{dense} vs {}", steps[75]);
-        for k in 0..=40 {
-            let s = k as f64 / 40.0;
-            let d = 1e-6;
-            let (a, b) = ((s - d).max(0.0), (s + d).min(1.0));
-            let fd = (g.time(b) - g.time(a)) / (b - a);
-            assert!((g.rate(s) - fd).abs() < 1e-6, "{s}: {} vs {fd}", g.rate(s));
-            assert!((g.sigma(g.time(s)) - s).abs() < 1e-14, "{s}");
-        }
+        rate_is_the_derivative_and_sigma_inverts(&g, 40, 1e-6);
         // Overlapping zones too deep, a depth, width or time out of range: errors.
         assert!(Grid::clustered_at([0.3, 0.3], [0.6, 0.6], w).is_err());
         assert!(Grid::clustered_at([0.3, 0.6], [1.0, 0.0], w).is_err());
