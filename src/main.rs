@@ -307,6 +307,8 @@ fn scenario_help(simulate: bool) -> String {
             "max_nodes (the finest grid a cold solve may refine to, 2 x nodes)".into(),
             "deferred_correction (false: true lifts the solution to fourth order on its grid)"
                 .into(),
+            "reversal_grid (true: a roll reversal inside an interval re-solved on a grid dense there)"
+                .into(),
         ],
     );
     let (g, tr, to) = (&d.guidance, &d.truth, &d.tolerance);

@@ -29,6 +29,58 @@ fn quantile(v: &[f64], q: f64) -> f64 {
     v[i]
 }
 
+/// The terminal conditions' tolerances (ft, ft/s, deg, deg) of the RK4 re-flight.
+const REFLIGHT_TOL: [f64; 4] = [100.0, 5.0, 0.05, 0.01];
+
+/// The terminal errors of the RK4 re-flight (10 ms) of the solution's control law (the
+/// maximizer of H at the cubic-Hermite states and costates: `Planner::control_law`).
+fn reflight_miss(sc: &Scenario, s: &Solution) -> Result<[f64; 4], String> {
+    let rp = Replay::new(s, 0.01);
+    let law = Planner::new()
+        .control_law(sc, s)
+        .map_err(|e| format!("no control law: {e}"))?;
+    let t_f = law.final_time_s();
+    rp.fly(rp.tf_s, &|tau| law.at(tau * t_f).expect("control law"))
+        .map(|t| terminal_errors(sc, &t))
+        .map_err(|e| format!("RK4 re-flight failed: {e}"))
+}
+
+/// Envelope draw 6 (its roll reverses by 89 deg between two intervals of the uniform grid,
+/// and by 73 deg at another time): deferred-corrected on the grid clustered at its reversals
+/// (the default, `[solver] reversal_grid`) its control law's RK4 re-flight meets the terminal
+/// conditions; on the uniform grid (`reversal_grid = false`) it misses by more than 100 ft.
+/// The two weights agree within 1 lb (the grids' discretization errors).
+#[test]
+#[ignore = "two cold solves and RK4 re-flights (~5 s in release)"]
+fn reversal_grid_resolves_the_roll_reversals_of_draw_6() {
+    let mut sc = envelope_scenarios(ENVELOPE_SEED, 7).remove(6);
+    sc.solver.deferred_correction = Some(true);
+    let clustered = Planner::new().solve(&sc, None).expect("draw 6");
+    let mut uniform_sc = sc.clone();
+    uniform_sc.solver.reversal_grid = Some(false);
+    let uniform = Planner::new()
+        .solve(&uniform_sc, None)
+        .expect("draw 6, uniform");
+    assert!(
+        clustered.start.contains("re-solved on a grid clustered") && clustered.corrected,
+        "{}",
+        clustered.start
+    );
+    assert!(!clustered.grid.is_uniform() && uniform.grid.is_uniform());
+    assert!(uniform.corrected, "{}", uniform.start);
+    let (ec, eu) = (
+        reflight_miss(&sc, &clustered).unwrap(),
+        reflight_miss(&uniform_sc, &uniform).unwrap(),
+    );
+    eprintln!(
+        "draw 6: clustered {:.2} lb, re-flight miss {ec:?}; uniform {:.2} lb, miss {eu:?}",
+        clustered.final_weight_lb, uniform.final_weight_lb
+    );
+    assert!((0..4).all(|i| ec[i].abs() <= REFLIGHT_TOL[i]), "{ec:?}");
+    assert!(eu[0].abs() > REFLIGHT_TOL[0], "{eu:?}");
+    assert!((clustered.final_weight_lb - uniform.final_weight_lb).abs() < 1.0);
+}
+
 /// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
 /// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight (10 ms) of its
 /// controls within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg, the controls at any time the maximizer
@@ -58,24 +110,15 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
     if !s.corrected {
         bad.push(format!("{name}: not deferred-corrected: {}", s.start));
     }
-    let rp = Replay::new(s, 0.01);
-    let law = match Planner::new().control_law(sc, s) {
-        Ok(l) => l,
+    match reflight_miss(sc, s) {
+        Ok(e) if (0..4).any(|i| e[i].abs() > REFLIGHT_TOL[i]) => {
+            bad.push(format!("{name}: RK4 re-flight misses the target by {e:?}"))
+        }
+        Ok(_) => {}
         Err(e) => {
-            bad.push(format!("{name}: no control law: {e}"));
+            bad.push(format!("{name}: {e}"));
             return bad;
         }
-    };
-    let t_f = law.final_time_s();
-    match rp.fly(rp.tf_s, &|tau| law.at(tau * t_f).expect("control law")) {
-        Ok(t) => {
-            let e = terminal_errors(sc, &t);
-            let tol = [100.0, 5.0, 0.05, 0.01];
-            if (0..4).any(|i| e[i].abs() > tol[i]) {
-                bad.push(format!("{name}: RK4 re-flight misses the target by {e:?}"));
-            }
-        }
-        Err(e) => bad.push(format!("{name}: RK4 re-flight failed: {e}")),
     }
     let rp = Replay::new(s, 0.05);
     let none = |_: f64| 0.0;

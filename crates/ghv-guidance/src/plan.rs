@@ -874,7 +874,8 @@ impl Planner {
             mix_eps: done.mix_eps,
             ..control_settings(goal, done.max_roll, &set.models())
         };
-        if let Some((r, note)) = self.cluster_reversals(set, goal, scales, &settings)? {
+        let regrid = sc.solver.reversal_grid != Some(false);
+        if let Some((r, note)) = self.cluster_reversals(set, goal, scales, &settings, regrid)? {
             done.iterations += r.iterations;
             done.last = r;
             done.start.push_str(&note);
@@ -916,7 +917,8 @@ impl Planner {
     /// does not resolve: the RK4 re-flight of the solution's control law misses by 0.05-2 kft),
     /// the solution re-solved on a grid clustered at the (at most two) largest reversals
     /// ([`REVERSAL_DEPTH`], [`REVERSAL_WIDTH`]): the Newton solve's report and the start note.
-    /// `None` (the workspace as it was) where there is none, the grid is not uniform, or the
+    /// `None` (the workspace as it was) where there is none, the grid is not uniform, the
+    /// planner or the scenario (`regrid`: `[solver] reversal_grid`) turns it off, or the
     /// clustered solve does not converge.
     fn cluster_reversals(
         &mut self,
@@ -924,9 +926,10 @@ impl Planner {
         goal: &Params,
         scales: Scales,
         settings: &OcpSettings,
+        regrid: bool,
     ) -> Result<Option<(BvpReport, String)>, PlanError> {
         let m = self.ws.m;
-        if !self.cluster_reversals || !self.ws.grid.is_uniform() || m < 4 {
+        if !(self.cluster_reversals && regrid) || !self.ws.grid.is_uniform() || m < 4 {
             return Ok(None);
         }
         // Runs of intervals whose roll turns by more than half the threshold into the next:

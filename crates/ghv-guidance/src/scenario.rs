@@ -249,6 +249,11 @@ pub struct SolverSpec {
     /// second-order midpoint solution).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub deferred_correction: Option<bool>,
+    /// Re-solve a solution whose roll reverses inside an interval on a grid clustered at its
+    /// reversals (`Planner::cluster_reversals`; default true; `ghv simulate` plans on the
+    /// uniform grid, which the guidance flies, whatever this says).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reversal_grid: Option<bool>,
 }
 
 impl SolverSpec {
