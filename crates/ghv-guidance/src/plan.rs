@@ -929,7 +929,7 @@ impl Planner {
         regrid: bool,
     ) -> Result<Option<(BvpReport, String)>, PlanError> {
         let m = self.ws.m;
-        if !(self.cluster_reversals && regrid) || !self.ws.grid.is_uniform() || m < 4 {
+        if !(self.cluster_reversals && regrid && self.ws.grid.is_uniform()) || m < 4 {
             return Ok(None);
         }
         // Runs of intervals whose roll turns by more than half the threshold into the next:
