@@ -10,9 +10,10 @@
 //!   onto it in warm steps towards 8.5 deg (the alpha-bound gap of issue 11).
 //!
 //! `cargo run --release -p ghv-guidance --example envelope_draws -- [--seed S] [--n N]
-//! [--survey | --gap HF] [--smooth] [--corrected] [--verbose] [K ...]` (no K: every draw of the
-//! N; `--smooth` plans on `ModelSet::smoothed`; `--corrected` asks each draw's deferred
-//! correction, as the envelope test does; `--verbose` prints each continuation step).
+//! [--survey | --gap HF] [--smooth] [--corrected] [--retry N] [--verbose] [K ...]` (no K: every
+//! draw of the N; `--smooth` plans on `ModelSet::smoothed`; `--corrected` asks each draw's
+//! deferred correction, as the envelope test does; `--retry N` sets
+//! `Planner::exact_retry_iterations`; `--verbose` prints each continuation step).
 
 use ghv_core::ocp::atlas::{nearest_entries, ATLAS};
 use ghv_guidance::atlas::{atlas_params, envelope_scenarios};
@@ -28,6 +29,7 @@ fn main() {
     let mut smooth = false;
     let mut verbose = false;
     let mut corrected = false;
+    let mut retry: Option<usize> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -36,6 +38,7 @@ fn main() {
             "--smooth" => smooth = true,
             "--verbose" => verbose = true,
             "--corrected" => corrected = true,
+            "--retry" => retry = args.next().and_then(|v| v.parse().ok()),
             "--gap" => gap = args.next().and_then(|v| v.parse().ok()),
             "--gap-down" => {
                 gap_down = args.next().and_then(|v| v.parse().ok());
@@ -69,6 +72,9 @@ fn main() {
     };
     let mut planner = Planner::new();
     planner.verbose = verbose;
+    if let Some(r) = retry {
+        planner.exact_retry_iterations = r;
+    }
     if smooth {
         planner.models = planner.models.clone().smoothed();
     }
