@@ -29,6 +29,8 @@ pub mod truth;
 #[cfg(feature = "std")]
 pub mod plan;
 #[cfg(feature = "std")]
+pub mod reversal;
+#[cfg(feature = "std")]
 pub mod scenario;
 #[cfg(feature = "std")]
 pub mod sim;

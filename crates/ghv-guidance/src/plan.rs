@@ -4,15 +4,16 @@
 pub use crate::config::{CAP, DEFAULT_INTERVALS};
 pub use crate::models::ModelSet;
 use crate::models::MODEL_KEYS;
+use crate::reversal::{clustered_grid, reversals};
 use crate::scenario::Scenario;
 use ghv_core::bvp::BvpReport;
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
     check_reachable, cold_bvp_settings, cold_start, goal_eps_roll, optimal_control, solve_cold,
-    split, wrap, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport,
-    ColdStartSettings, ContinuationSettings, ControlSolution, FeasibilitySettings, Grid,
-    Infeasibility, OcpSettings, Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
+    split, AscentWorkspace, ColdPath, ColdProblem, ColdStage, ColdStartReport, ColdStartSettings,
+    ContinuationSettings, ControlSolution, FeasibilitySettings, Grid, Infeasibility, OcpSettings,
+    Params, BANK_LIMIT_MIX_EPS, COLD_MIX_EPS, I_TF,
 };
 use ghv_core::units::{Scales, DEG, R0_FT};
 use ghv_core::wind::WindTable;
@@ -611,18 +612,6 @@ struct Done {
     mix_eps: f64,
 }
 
-/// The roll turn (rad) between neighbouring intervals' controls above which
-/// [`Planner::cluster_reversals`] re-solves on a clustered grid (envelope draws: the RK4
-/// re-flight misses from 1.03 rad up, passes up to 0.75).
-pub const REVERSAL_TURN: f64 = 0.8;
-/// The roll turn (rad) above which a second reversal is refined with the one beyond
-/// [`REVERSAL_TURN`] (the deferred correction's own limit for half an interval).
-pub const REVERSAL_TURN_SECOND: f64 = 0.5;
-/// The clustered grid's refinement at a reversal ([`ghv_core::ocp::ClusteredGrid::depth`]).
-pub const REVERSAL_DEPTH: f64 = 0.9;
-/// The clustered grid's zone width ([`ghv_core::ocp::ClusteredGrid::width`], a fraction of the nodes).
-pub const REVERSAL_WIDTH: f64 = 0.05;
-
 /// The layer-corner widths (m) a cold solve's exact polish steps through where it stalls
 /// ([`Planner::cold_smoothed_first`]); the solution is returned on the last.
 pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
@@ -912,11 +901,10 @@ impl Planner {
         Ok(sol)
     }
 
-    /// Where the solution on the uniform grid turns its roll by more than [`REVERSAL_TURN`]
-    /// between neighbouring intervals (a reversal inside an interval, which the midpoint rule
-    /// does not resolve: the RK4 re-flight of the solution's control law misses by 0.05-2 kft),
-    /// the solution re-solved on a grid clustered at the (at most two) largest reversals
-    /// ([`REVERSAL_DEPTH`], [`REVERSAL_WIDTH`]): the Newton solve's report and the start note.
+    /// Where the solution on the uniform grid reverses its roll inside an interval
+    /// ([`reversals`], which the midpoint rule does not resolve: the RK4 re-flight of the
+    /// solution's control law misses by 0.05-2 kft), the solution re-solved on a grid clustered
+    /// at those reversals ([`clustered_grid`]): the Newton solve's report and the start note.
     /// `None` (the workspace as it was) where there is none, the grid is not uniform, the
     /// planner or the scenario (`regrid`: `[solver] reversal_grid`) turns it off, or the
     /// clustered solve does not converge.
@@ -932,32 +920,10 @@ impl Planner {
         if !(self.cluster_reversals && regrid && self.ws.grid.is_uniform()) || m < 4 {
             return Ok(None);
         }
-        // Runs of intervals whose roll turns by more than half the threshold into the next:
-        // each run's largest turn and the node it is at (between midpoints k and k + 1).
-        let turn = |c: &[ControlSolution], k: usize| wrap(c[k + 1].roll - c[k].roll).abs();
-        let mut peaks: Vec<(f64, usize)> = Vec::new();
-        let mut k = 0;
-        while k + 1 < m {
-            if turn(&self.ws.controls, k) > 0.5 * REVERSAL_TURN {
-                let mut best = (turn(&self.ws.controls, k), k + 1);
-                while k + 1 < m && turn(&self.ws.controls, k) > 0.5 * REVERSAL_TURN {
-                    let t = turn(&self.ws.controls, k);
-                    if t > best.0 {
-                        best = (t, k + 1);
-                    }
-                    k += 1;
-                }
-                peaks.push(best);
-            }
-            k += 1;
-        }
-        peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
-        if peaks.first().is_none_or(|p| p.0 <= REVERSAL_TURN) {
+        let peaks = reversals(&self.ws.controls[..m]);
+        if peaks.is_empty() {
             return Ok(None);
         }
-        // With the grid re-made anyway, a second fast turn is refined too.
-        peaks.retain(|p| p.0 > REVERSAL_TURN_SECOND);
-        peaks.truncate(2);
         let (nodes, controls) = (
             self.ws.nodes[..=m].to_vec(),
             self.ws.controls[..=m].to_vec(),
@@ -969,19 +935,12 @@ impl Planner {
         let mut kept: Option<(f64, usize, Grid, Vec<ghv_core::ocp::Node>)> = None;
         let mut iterations = 0;
         'zones: for zones in (1..=peaks.len()).rev() {
-            let tau = [
-                peaks[0].1 as f64 / m as f64,
-                peaks.get(1).map_or(0.5, |p| p.1 as f64 / m as f64),
-            ];
-            let depth = [REVERSAL_DEPTH, if zones > 1 { REVERSAL_DEPTH } else { 0.0 }];
             for ladder in [&[1.0][..], &[1.0 / 3.0, 2.0 / 3.0, 1.0]] {
                 self.ws.grid = Grid::Uniform;
                 self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
                 for &f in ladder {
                     // Zones that overlap too deeply for a valid grid: not these zones.
-                    let Ok(grid) =
-                        Grid::clustered_at(tau, [f * depth[0], f * depth[1]], REVERSAL_WIDTH)
-                    else {
+                    let Ok(grid) = clustered_grid(&peaks[..zones], f) else {
                         continue 'zones;
                     };
                     let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
@@ -1019,7 +978,7 @@ impl Planner {
         r.iterations = iterations;
         let at: Vec<String> = peaks[..zones]
             .iter()
-            .map(|p| format!("{:.3}", p.1 as f64 / m as f64))
+            .map(|p| format!("{:.3}", p.tau))
             .collect();
         Ok(Some((
             r,
