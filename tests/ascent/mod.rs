@@ -1160,24 +1160,38 @@ fn g_alpha_bound_across_the_range() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Known gap (issue 4): 190,000 and 200,000 ft at 16,000 ft/s from 75,000 ft with the 8.5 deg
-/// alpha bound (beyond Tables 7.4 and 7.5; the unconstrained cases converge, and so do the
-/// bounded ones from 90,000 ft and to 180,000 ft from 75,000 ft). The bounded 75,000 ft family
-/// folds near 182,300 ft (a warm continuation from 180,000 ft stalls at 91 % of the step to
-/// 182,500 ft on M = 100 and 200), and the bounded 90,000 ft solutions continued down in
-/// initial altitude fold between 80,000 and 75,000 ft: the solution there, if any, is on
-/// another family. Not run by CI; kept to track the gap.
+/// The alpha-bound gap (issues 4 and 11): 190,000 and 200,000 ft at 16,000 ft/s from 75,000 ft
+/// with the 8.5 deg alpha bound (beyond Tables 7.4 and 7.5) converge from a cold start: the
+/// targets met, the bound held, each no heavier than the unconstrained optimum of the same
+/// target (solved here independently: a bound only removes controls) and the higher target the
+/// lighter. The bounded 75,000 ft family of the lower targets folds near 182,300 ft and the
+/// 200,000 ft solution is on another (tf 200 s); 190,000 ft converges since session 18 on a
+/// third (tf 256 s, alpha down to the model's -3 deg): the smoothed models' relaxed solution,
+/// polished onto the exact models with the layer corners rounded within 1 m and the switches
+/// relaxed at 4 midpoints (`Planner::near_exact`), where neither smoothing alone converges.
 #[test]
-#[ignore = "known gap, not run by CI: failing cold solves take about a minute"]
-fn gap_200kft_16k_alpha_bound_from_75kft() {
-    let (_, failures) = series(
-        "75k/16k alpha<=8.5",
-        75_000.0,
-        16_000.0,
-        &[190_000.0, 200_000.0],
-        Some(8.5),
+#[ignore = "four cold solves (~25 s in release)"]
+fn g_alpha_bound_gap_75kft_to_190k_and_200k_16k() {
+    let hfs = [190_000.0, 200_000.0];
+    let (bounded, mut failures) = series("75k/16k alpha<=8.5", 75_000.0, 16_000.0, &hfs, Some(8.5));
+    let (free, f) = series("75k/16k", 75_000.0, 16_000.0, &hfs, None);
+    failures.extend(f);
+    for (hf, b) in &bounded {
+        if let Some((_, u)) = free.iter().find(|(h, _)| h == hf) {
+            if b.final_weight_lb > u.final_weight_lb + 1e-6 {
+                failures.push(format!(
+                    "{hf} ft: bounded {:.1} lb heavier than the unconstrained {:.1} lb",
+                    b.final_weight_lb, u.final_weight_lb
+                ));
+            }
+        }
+    }
+    failures.extend(trends("75k/16k alpha<=8.5", &bounded, 0.0, -1.0));
+    assert!(
+        bounded.len() == 2 && free.len() == 2 && failures.is_empty(),
+        "{}",
+        failures.join("\n")
     );
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1320,7 +1320,9 @@ impl Planner {
     ///   kept on the last (1 m): a grid midpoint on a layer boundary, where the sharp corner's
     ///   jump of the costate equations leaves the discrete problem without a root nearby
     ///   (envelope draw 30: 100 / 10 / 1 m give 211,480.45 / .50 / .51 lb; the sharp corner's
-    ///   other root, found by the chain in 2,475 iterations, is 1.9 lb lighter).
+    ///   other root, found by the chain in 2,475 iterations, is 1.9 lb lighter);
+    /// - else the corners sharpened with the switches relaxed: both smoothings kept (the
+    ///   75,000 -> 190,000 ft gap at 16,000 ft/s with alpha <= 8.5 deg).
     ///
     /// The candidate with its models and settings, or `None` (the workspace holds `stage` then).
     fn near_exact(
@@ -1364,32 +1366,51 @@ impl Planner {
                 nodes: self.ws.nodes[..=m].to_vec(),
             }));
         }
-        self.ws.nodes[..=m].copy_from_slice(stage);
-        let mut cornered = set.clone();
-        for w in COLD_CORNER_LADDER_M {
-            cornered.atmosphere.corner_smoothing_m = w;
-            let p = self.polish(&cornered, goal, scales, exact, "corners sharpened")?;
-            r.newton_iterations += p.iterations;
-            r.last = p;
-            if !p.converged() {
-                self.ws.nodes[..=m].copy_from_slice(stage);
-                return Ok(None);
+        // The corners sharpened with the switches exact, else relaxed (both at once: the
+        // 75,000 -> 190,000 ft alpha-bound gap, where neither alone converges).
+        for settings in [exact, &mixed] {
+            self.ws.nodes[..=m].copy_from_slice(stage);
+            let mut cornered = set.clone();
+            let mut ok = true;
+            for w in COLD_CORNER_LADDER_M {
+                cornered.atmosphere.corner_smoothing_m = w;
+                let p = self.polish(&cornered, goal, scales, settings, "corners sharpened")?;
+                r.newton_iterations += p.iterations;
+                r.last = p;
+                ok = p.converged();
+                if !ok {
+                    break;
+                }
             }
+            if !ok {
+                continue;
+            }
+            let w = cornered.atmosphere.corner_smoothing_m;
+            let relaxed = if settings.mix_eps > 0.0 {
+                let n = self.ws.controls[..m]
+                    .iter()
+                    .filter(|c| c.mix > 1e-6)
+                    .count();
+                format!(", switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})")
+            } else {
+                String::new()
+            };
+            return Ok(Some(Candidate {
+                outcome: ColdOutcome {
+                    report: r,
+                    start: format!(
+                        "{start} with the layer corners rounded within {w} m (a midpoint on a layer boundary){relaxed}"
+                    ),
+                    mix_eps: settings.mix_eps,
+                    corner_m: w,
+                },
+                models: cornered,
+                settings: *settings,
+                nodes: self.ws.nodes[..=m].to_vec(),
+            }));
         }
-        let w = cornered.atmosphere.corner_smoothing_m;
-        Ok(Some(Candidate {
-            outcome: ColdOutcome {
-                report: r,
-                start: format!(
-                    "{start} with the layer corners rounded within {w} m (a midpoint on a layer boundary)"
-                ),
-                mix_eps: 0.0,
-                corner_m: w,
-            },
-            models: cornered,
-            settings: *exact,
-            nodes: self.ws.nodes[..=m].to_vec(),
-        }))
+        self.ws.nodes[..=m].copy_from_slice(stage);
+        Ok(None)
     }
 
     /// The cold path with the switches exact ([`Planner::two_stage`], else `set`'s own cold
