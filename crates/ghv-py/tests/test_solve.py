@@ -337,6 +337,24 @@ def test_python_m_ghv_solve(tmp_path, nominal):
 
 
 @pytest.mark.slow
+def test_reversal_grid_key_clusters_the_nodes_at_the_roll_reversal():
+    """[solver] reversal_grid: the 55,000 ft case of Table 7.1 reverses its roll inside an
+    interval of the uniform grid, so by default it is re-solved on a grid clustered there (the
+    start says so; here a third of the refinement converges, steps about 0.7 of the others at
+    the reversal: measured 1.43x between the largest and smallest), and with the key false it
+    keeps the uniform grid (equal steps); the two weights agree within 1 lb."""
+    text = "[initial]\naltitude_ft = 55000\n"
+    clustered = ghv.solve(text)
+    uniform = ghv.solve(text + "[solver]\nreversal_grid = false\n")
+    assert "re-solved on a grid clustered" in clustered.start
+    assert "re-solved" not in uniform.start
+    steps = {k: np.diff(s.histories["time_s"]) for k, s in (("c", clustered), ("u", uniform))}
+    assert steps["c"].max() > 1.3 * steps["c"].min()
+    np.testing.assert_allclose(steps["u"], steps["u"][0], rtol=1e-9)
+    assert abs(clustered.final_weight_lb - uniform.final_weight_lb) < 1.0
+
+
+@pytest.mark.slow
 def test_extremals_55kft_reports_the_families_and_returns_the_best():
     """solve(..., extremals=True) on the 55,000 ft case of Table 7.1: the default (rolled) and
     the upright families with different weights, the best (heaviest) returned, and the weights
