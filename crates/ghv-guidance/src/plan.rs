@@ -601,6 +601,13 @@ fn sensitivities(
     })
 }
 
+/// The start note of a solution that keeps relaxed switches: at how many of its interval
+/// controls two maxima of H are blended (weight above 1e-6) with `mix_eps`.
+fn relaxed_note(controls: &[ControlSolution], mix_eps: f64) -> String {
+    let n = controls.iter().filter(|c| c.mix > 1e-6).count();
+    format!(", switches relaxed at {n} midpoints (mix_eps {mix_eps:e})")
+}
+
 /// What a solve path hands to [`Planner::finish`].
 struct Done {
     last: BvpReport,
@@ -936,8 +943,7 @@ impl Planner {
         let mut iterations = 0;
         'zones: for zones in (1..=peaks.len()).rev() {
             for ladder in [&[1.0][..], &[1.0 / 3.0, 2.0 / 3.0, 1.0]] {
-                self.ws.grid = Grid::Uniform;
-                self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+                self.load_uniform(&nodes, &controls)?;
                 for &f in ladder {
                     // Zones that overlap too deeply for a valid grid: not these zones.
                     let Ok(grid) = clustered_grid(&peaks[..zones], f) else {
@@ -961,8 +967,7 @@ impl Planner {
             }
         }
         let Some((f, zones, grid, kept_nodes)) = kept else {
-            self.ws.grid = Grid::Uniform;
-            self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+            self.load_uniform(&nodes, &controls)?;
             return Ok(None);
         };
         // The kept solution back in the workspace, its controls re-evaluated by a solve.
@@ -971,8 +976,7 @@ impl Planner {
         let mut r = self.polish(set, goal, scales, settings, "reversal grid")?;
         iterations += r.iterations;
         if !r.converged() {
-            self.ws.grid = Grid::Uniform;
-            self.ws.load_on(&nodes, Some(&controls), Grid::Uniform, m)?;
+            self.load_uniform(&nodes, &controls)?;
             return Ok(None);
         }
         r.iterations = iterations;
@@ -992,6 +996,18 @@ impl Planner {
                 }
             ),
         )))
+    }
+
+    /// A solution on the uniform grid (its nodes and controls) back in the workspace.
+    fn load_uniform(
+        &mut self,
+        nodes: &[ghv_core::ocp::Node],
+        controls: &[ControlSolution],
+    ) -> Result<(), PlanError> {
+        self.ws.grid = Grid::Uniform;
+        self.ws
+            .load_on(nodes, Some(controls), Grid::Uniform, nodes.len() - 1)?;
+        Ok(())
     }
 
     /// The scenario's extremal families, each solved from its own start, all reported
@@ -1186,10 +1202,10 @@ impl Planner {
             self.ws.nodes[..=m].copy_from_slice(&saved);
             self.ws.controls[..=m].copy_from_slice(&controls);
             self.ws.reference[..=m].copy_from_slice(&controls);
-            let mixed = controls[..m].iter().filter(|c| c.mix > 1e-6).count();
             (
                 format!(
-                    "{released}, switches relaxed at {mixed} midpoints (mix_eps {BANK_LIMIT_MIX_EPS:e})"
+                    "{released}{}",
+                    relaxed_note(&controls[..m], BANK_LIMIT_MIX_EPS)
                 ),
                 BANK_LIMIT_MIX_EPS,
             )
@@ -1348,15 +1364,12 @@ impl Planner {
         r.newton_iterations += p.iterations;
         if p.converged() {
             r.last = p;
-            let n = self.ws.controls[..m]
-                .iter()
-                .filter(|c| c.mix > 1e-6)
-                .count();
             return Ok(Some(Candidate {
                 outcome: ColdOutcome {
                     report: r,
                     start: format!(
-                        "{start}, switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})"
+                        "{start}{}",
+                        relaxed_note(&self.ws.controls[..m], COLD_MIX_EPS)
                     ),
                     mix_eps: COLD_MIX_EPS,
                     corner_m: 0.0,
@@ -1387,11 +1400,7 @@ impl Planner {
             }
             let w = cornered.atmosphere.corner_smoothing_m;
             let relaxed = if settings.mix_eps > 0.0 {
-                let n = self.ws.controls[..m]
-                    .iter()
-                    .filter(|c| c.mix > 1e-6)
-                    .count();
-                format!(", switches relaxed at {n} midpoints (mix_eps {COLD_MIX_EPS:e})")
+                relaxed_note(&self.ws.controls[..m], settings.mix_eps)
             } else {
                 String::new()
             };
@@ -1617,11 +1626,11 @@ impl Planner {
         self.ws.nodes[..=m].copy_from_slice(&nodes);
         self.ws.controls[..=m].copy_from_slice(&controls);
         self.ws.reference[..=m].copy_from_slice(&reference);
-        let mixed = controls[..m].iter().filter(|c| c.mix > 1e-6).count();
         Ok((
             r,
             format!(
-                "{s}, bank limit on all along, switches relaxed at {mixed} midpoints (mix_eps {BANK_LIMIT_MIX_EPS:e})"
+                "{s}, bank limit on all along{}",
+                relaxed_note(&controls[..m], BANK_LIMIT_MIX_EPS)
             ),
             BANK_LIMIT_MIX_EPS,
         ))

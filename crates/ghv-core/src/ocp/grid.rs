@@ -77,7 +77,8 @@ pub enum Grid {
     Uniform = 0,
     /// Dense at the ends: node `k` at `tau = g(k / M)` (see the module doc).
     Graded(GradedGrid) = 1,
-    /// Dense around one interior time: node `k` at `tau = g(k / M)` (see the module doc).
+    /// Dense around up to two interior times: node `k` at `tau = g(k / M)` (see the module
+    /// doc).
     Clustered(ClusteredGrid) = 2,
 }
 
@@ -107,14 +108,7 @@ impl Grid {
             Error::in_range("grid cluster width", c.width, 0.001, 0.5)?;
             // The density 1 - sum_i c_i sech^2 is smallest at a centre or between the two
             // (where they overlap): sampled there and every 1e-3.
-            let d = |s: f64| {
-                let mut d = 1.0;
-                for i in 0..2 {
-                    let sech = 1.0 / libm::cosh((s - c.at[i]) / c.width);
-                    d -= c.depth[i] * sech * sech;
-                }
-                d
-            };
+            let d = |s: f64| Self::density_clustered(c, s);
             let mid = 0.5 * (c.at[0] + c.at[1]);
             let lowest = (0..=1000)
                 .map(|j| d(j as f64 / 1000.0))
@@ -179,6 +173,17 @@ impl Grid {
             - g.end * w * (libm::exp(-(1.0 - s) / w) - libm::exp(-1.0 / w))
     }
 
+    /// The unnormalized node density `1 - sum_i c_i sech^2((s - sigma_i) / w)` of a clustered
+    /// grid (the derivative of [`Self::raw_clustered`]).
+    fn density_clustered(c: &ClusteredGrid, s: f64) -> f64 {
+        let mut d = 1.0;
+        for i in 0..2 {
+            let sech = 1.0 / libm::cosh((s - c.at[i]) / c.width);
+            d -= c.depth[i] * sech * sech;
+        }
+        d
+    }
+
     /// The unnormalized stretching of a clustered grid.
     fn raw_clustered(c: &ClusteredGrid, s: f64) -> f64 {
         let w = c.width;
@@ -207,14 +212,7 @@ impl Grid {
                 (1.0 - g.start * libm::exp(-sigma / w) - g.end * libm::exp(-(1.0 - sigma) / w))
                     / Self::raw(g, 1.0)
             }
-            Grid::Clustered(c) => {
-                let mut d = 1.0;
-                for i in 0..2 {
-                    let sech = 1.0 / libm::cosh((sigma - c.at[i]) / c.width);
-                    d -= c.depth[i] * sech * sech;
-                }
-                d / Self::raw_clustered(c, 1.0)
-            }
+            Grid::Clustered(c) => Self::density_clustered(c, sigma) / Self::raw_clustered(c, 1.0),
         }
     }
 
