@@ -309,6 +309,10 @@ fn scenario_help(simulate: bool) -> String {
                 .into(),
             "reversal_grid (true: a roll reversal inside an interval re-solved on a grid dense there)"
                 .into(),
+            format!(
+                "max_newton_iterations ({}: a cold solve's budget; past it the solve fails)",
+                ghv_guidance::plan::COLD_BUDGET_ITERATIONS
+            ),
         ],
     );
     let (g, tr, to) = (&d.guidance, &d.truth, &d.tolerance);

@@ -7,7 +7,7 @@
 use crate::common::scenario;
 use ghv_core::ocp::{check_reachable, FeasibilitySettings, Infeasibility, OcpSettings};
 use ghv_guidance::atlas::envelope_scenarios;
-use ghv_guidance::plan::{scenario_params, ModelSet};
+use ghv_guidance::plan::{scenario_params, ModelSet, COLD_BUDGET_ITERATIONS};
 use ghv_guidance::{PlanError, Planner, Scenario};
 
 /// The verdict of the conditions on a scenario (the planner's models and throttle).
@@ -122,4 +122,68 @@ fn target_beyond_mach_24_is_refused_before_the_solve() {
     // solver's business).
     sc.target.speed_ft_s = 25_890.0;
     assert_eq!(verdict(&sc), None);
+}
+
+/// Targets no path reaches fail after the cold solve's whole budget
+/// ([`COLD_BUDGET_ITERATIONS`], `[solver] max_newton_iterations`), saying so and how far the
+/// furthest path got: 25,000 ft/s at 130,000 ft (below Mach 24, within the energy bound) and
+/// alpha at most 1 deg (the nominal otherwise). Both used to fail after 4,400-4,600 iterations
+/// (5.5-6.3 s); the conditions of `check_reachable` pass both.
+#[test]
+#[ignore = "two failing cold solves (~1.3 s in release)"]
+fn unreachable_targets_fail_within_the_cold_budget() {
+    let mut fast = Scenario::nominal();
+    fast.target.speed_ft_s = 25_000.0;
+    let mut flat = Scenario::nominal();
+    flat.constraints.alpha_max_deg = Some(1.0);
+    for (name, sc) in [("25,000 ft/s", fast), ("alpha <= 1 deg", flat)] {
+        assert_eq!(verdict(&sc), None, "{name}: passes the conditions");
+        let t0 = std::time::Instant::now();
+        let e = Planner::new().solve(&sc, None).expect_err(name);
+        eprintln!(
+            "[feasibility] {name}: failed in {:.0} ms: {e}",
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+        let PlanError::NotConverged {
+            iterations,
+            link,
+            reached,
+            reason,
+            ..
+        } = &e
+        else {
+            panic!("{name}: not a failed continuation: {e}");
+        };
+        assert_eq!(*iterations, COLD_BUDGET_ITERATIONS, "{name}");
+        assert!(
+            reason.contains("budget of 600 Newton iterations spent"),
+            "{e}"
+        );
+        assert!(!link.is_empty() && *reached > 0.0 && *reached < 1.0, "{e}");
+    }
+}
+
+/// `[solver] max_newton_iterations` bounds a cold solve: the nominal case (6 iterations from
+/// the stored seed) with a budget of 2 fails after 2, saying so; 0 is refused naming the key.
+#[test]
+fn scenario_budget_bounds_the_cold_solve() {
+    let mut sc = Scenario::nominal();
+    sc.solver.max_newton_iterations = Some(2);
+    let e = Planner::new()
+        .solve(&sc, None)
+        .expect_err("2 iterations are too few");
+    let PlanError::NotConverged {
+        iterations, reason, ..
+    } = &e
+    else {
+        panic!("not a failed continuation: {e}");
+    };
+    assert_eq!(*iterations, 2, "{e}");
+    assert!(
+        reason.contains("budget of 2 Newton iterations spent"),
+        "{e}"
+    );
+    sc.solver.max_newton_iterations = Some(0);
+    let e = sc.validate().expect_err("0 refused");
+    assert_eq!(e.key, "solver.max_newton_iterations");
 }

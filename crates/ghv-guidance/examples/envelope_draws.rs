@@ -10,10 +10,11 @@
 //!   onto it in warm steps towards 8.5 deg (the alpha-bound gap of issue 11).
 //!
 //! `cargo run --release -p ghv-guidance --example envelope_draws -- [--seed S] [--n N]
-//! [--survey | --gap HF] [--smooth] [--corrected] [--retry N] [--verbose] [K ...]` (no K: every
+//! [--survey | --gap HF] [--smooth] [--corrected] [--retry N] [--budget N] [--verbose] [K ...]` (no K: every
 //! draw of the N; `--smooth` plans on `ModelSet::smoothed`; `--corrected` asks each draw's
 //! deferred correction, as the envelope test does; `--retry N` sets
-//! `Planner::exact_retry_iterations`; `--verbose` prints each continuation step).
+//! `Planner::exact_retry_iterations`; `--budget N` sets `Planner::max_newton_iterations`;
+//! `--verbose` prints each continuation step).
 
 use ghv_core::ocp::atlas::{nearest_entries, ATLAS};
 use ghv_guidance::atlas::{atlas_params, envelope_scenarios};
@@ -30,6 +31,7 @@ fn main() {
     let mut verbose = false;
     let mut corrected = false;
     let mut retry: Option<usize> = None;
+    let mut budget: Option<usize> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -39,6 +41,7 @@ fn main() {
             "--verbose" => verbose = true,
             "--corrected" => corrected = true,
             "--retry" => retry = args.next().and_then(|v| v.parse().ok()),
+            "--budget" => budget = args.next().and_then(|v| v.parse().ok()),
             "--gap" => gap = args.next().and_then(|v| v.parse().ok()),
             "--gap-down" => {
                 gap_down = args.next().and_then(|v| v.parse().ok());
@@ -75,6 +78,9 @@ fn main() {
     if let Some(r) = retry {
         planner.exact_retry_iterations = r;
     }
+    if let Some(b) = budget {
+        planner.max_newton_iterations = b;
+    }
     if smooth {
         planner.models = planner.models.clone().smoothed();
     }
@@ -104,12 +110,13 @@ fn main() {
         times.push(ms);
         match r {
             Ok(s) => println!(
-                "{k:>3} yes {:>5} its {:>4} steps {ms:>8.1} ms {:>10.2} lb  [{near}]  {} (solve {:.1} ms)",
+                "{k:>3} yes {:>5} its {:>4} steps {ms:>8.1} ms {:>10.2} lb  [{near}]  {} (solve {:.1} ms, M = {})",
                 s.newton_iterations,
                 s.continuation_steps,
                 s.final_weight_lb,
                 s.start,
-                s.solve_time_ms
+                s.solve_time_ms,
+                s.intervals
             ),
             Err(e) => println!("{k:>3} no  {ms:>8.1} ms  [{near}]  {e}"),
         }

@@ -6,7 +6,7 @@ pub use crate::models::ModelSet;
 use crate::models::MODEL_KEYS;
 use crate::reversal::{clustered_grid, reversals};
 use crate::scenario::Scenario;
-use ghv_core::bvp::BvpReport;
+use ghv_core::bvp::{BvpReport, BvpSettings};
 use ghv_core::dynamics::{state_derivative, Control, Environment};
 use ghv_core::frames;
 use ghv_core::ocp::{
@@ -631,6 +631,21 @@ pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
 /// with 2,000 it was missed). A cold solve therefore spends at most twice that plus its polishes.
 pub const COLD_EXACT_RETRY_ITERATIONS: usize = 5_000;
 
+/// Newton-iteration budget of a whole cold solve ([`Planner::max_newton_iterations`],
+/// `[solver] max_newton_iterations`): every cold path, polish and the candidate check draw
+/// from it, so a target no path reaches fails after at most this many (~0.6-0.9 s at
+/// M = 100 on the 2-core machine, 1.0-1.8 ms an iteration). The reversal grid's and a kept
+/// candidate's re-solves come after it, within their own Newton caps; a bank-limited solve
+/// whose limit's continuation stalls solves the limited problem cold again, with a budget of
+/// its own ([`Planner::relaxed_bank_limit`]).
+pub const COLD_BUDGET_ITERATIONS: usize = 600;
+
+/// The cold budget of each family of [`Planner::solve_extremals`], which searches the
+/// families exhaustively: the first path and the candidate check each get their own full caps
+/// ([`ColdStartSettings::max_newton_iterations`], [`COLD_EXACT_RETRY_ITERATIONS`]), as before
+/// the budget.
+pub const EXTREMAL_FAMILY_ITERATIONS: usize = 10_000;
+
 /// The end tolerance (`max |E|`) of an atlas try in the first stage of
 /// [`Planner::two_stage`] ([`ColdStartSettings::atlas_end_tol_residual`]): its solution only
 /// starts the exact models' polish, which converges from there in as many iterations as from
@@ -704,6 +719,15 @@ pub struct Planner {
     /// Re-solve a solution on the uniform grid whose roll reverses inside an interval on a grid
     /// clustered there ([`Planner::cluster_reversals`]; true by default).
     pub cluster_reversals: bool,
+    /// Newton-iteration budget of a cold solve ([`COLD_BUDGET_ITERATIONS`] by default; the
+    /// scenario's `[solver] max_newton_iterations` wins).
+    pub max_newton_iterations: usize,
+    /// The budget of the solve under way and what is left of it.
+    budget: usize,
+    left: usize,
+    /// The last cold path's failure in the solve under way (its Newton status, link and how
+    /// far it got): what a spent budget reports.
+    last_failure: Option<(String, String, f64)>,
 }
 
 impl Default for Planner {
@@ -723,6 +747,10 @@ impl Planner {
             grid: Grid::Uniform,
             exact_retry_iterations: COLD_EXACT_RETRY_ITERATIONS,
             cluster_reversals: true,
+            max_newton_iterations: COLD_BUDGET_ITERATIONS,
+            budget: COLD_BUDGET_ITERATIONS,
+            left: COLD_BUDGET_ITERATIONS,
+            last_failure: None,
         }
     }
 
@@ -731,6 +759,12 @@ impl Planner {
     pub fn solve(&mut self, sc: &Scenario, warm: Option<&Solution>) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let (goal, scales) = scenario_params(sc)?;
+        self.budget = sc
+            .solver
+            .max_newton_iterations
+            .unwrap_or(self.max_newton_iterations);
+        self.left = self.budget;
+        self.last_failure = None;
         // The scenario's `[model]` factors on the planner's models (the truth's path too).
         let mut set = self.planning_models(sc)?;
         let base = OcpSettings::for_models(&set.models());
@@ -808,7 +842,10 @@ impl Planner {
                 (c.newton_iterations, c.steps, c.last, "warm".to_string())
             }
             None => {
-                let out = self.cold_smoothed_first(&set, scales, &base, &goal, sc)?;
+                let out = match self.cold_smoothed_first(&set, scales, &base, &goal, sc) {
+                    Ok(out) => out,
+                    Err(e) => return Err(self.budget_note(e)),
+                };
                 let r = out.report;
                 let (mut its, mut steps, mut last) = (r.newton_iterations, r.steps, r.last);
                 let mut start = out.start;
@@ -825,15 +862,18 @@ impl Planner {
                             last = c.last;
                         }
                         Err(PlanError::NotConverged { .. }) => {
-                            let (r2, s2, mix) =
-                                self.relaxed_bank_limit(&set, scales, &base, max_roll, &goal, sc)?;
+                            // A second cold solve (of the limited problem), with its own budget.
+                            self.left = self.budget;
+                            let (r2, s2, mix) = self
+                                .relaxed_bank_limit(&set, scales, &base, max_roll, &goal, sc)
+                                .map_err(|e| self.budget_note(e))?;
                             its += r2.newton_iterations;
                             steps += r2.steps;
                             last = r2.last;
                             start = s2;
                             mix_eps = mix;
                         }
-                        Err(e) => return Err(e),
+                        Err(e) => return Err(self.budget_note(e)),
                     }
                 }
                 (its, steps, last, start)
@@ -952,7 +992,7 @@ impl Planner {
                     let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
                     self.ws.grid = grid;
                     self.ws.load_on(&before, None, from, m)?;
-                    let p = self.polish(set, goal, scales, settings, "reversal grid")?;
+                    let p = self.refine(set, goal, scales, settings, "reversal grid")?;
                     iterations += p.iterations;
                     if !p.converged() {
                         break;
@@ -973,7 +1013,7 @@ impl Planner {
         // The kept solution back in the workspace, its controls re-evaluated by a solve.
         self.ws.grid = grid;
         self.ws.load_on(&kept_nodes, None, grid, m)?;
-        let mut r = self.polish(set, goal, scales, settings, "reversal grid")?;
+        let mut r = self.refine(set, goal, scales, settings, "reversal grid")?;
         iterations += r.iterations;
         if !r.converged() {
             self.load_uniform(&nodes, &controls)?;
@@ -1027,6 +1067,16 @@ impl Planner {
     /// The families are tried in that order; a failed one is reported (converged false, the
     /// reason in `start`). An error only when no family converged (the default's).
     pub fn solve_extremals(&mut self, sc: &Scenario) -> Result<Solution, PlanError> {
+        // The exhaustive search: each family within [`EXTREMAL_FAMILY_ITERATIONS`] (unless the
+        // scenario sets its own budget).
+        let own = self.max_newton_iterations;
+        self.max_newton_iterations = own.max(EXTREMAL_FAMILY_ITERATIONS);
+        let out = self.extremals(sc);
+        self.max_newton_iterations = own;
+        out
+    }
+
+    fn extremals(&mut self, sc: &Scenario) -> Result<Solution, PlanError> {
         let t0 = std::time::Instant::now();
         let default = self.solve(sc, None);
         if let Err(PlanError::Scenario(_) | PlanError::Infeasible(_)) = default {
@@ -1441,7 +1491,8 @@ impl Planner {
         let mc = c.nodes.len() - 1;
         let m_cand = c.nodes[mc][6];
         let spent = c.outcome.report.newton_iterations;
-        let budget = self.exact_retry_iterations;
+        // Within what the solve's budget has left.
+        let budget = self.exact_retry_iterations.min(self.left);
         let mut retry = if budget == 0 {
             Err(0)
         } else {
@@ -1483,7 +1534,7 @@ impl Planner {
         // The candidate back in the workspace, its controls re-evaluated by a solve there.
         self.ws.grid = self.grid;
         self.ws.load_on(&c.nodes, None, self.grid, mc)?;
-        let p = self.polish(&c.models, goal, scales, &c.settings, "candidate")?;
+        let p = self.refine(&c.models, goal, scales, &c.settings, "candidate")?;
         let mut out = c.outcome;
         out.report.newton_iterations += retry + p.iterations;
         if !p.converged() {
@@ -1500,7 +1551,8 @@ impl Planner {
     }
 
     /// One Newton solve of `goal` on `set` with `settings` from the nodes in the workspace
-    /// ([`cold_bvp_settings`]), logged as `what`.
+    /// ([`cold_bvp_settings`]) within what the solve's budget has left (none: not converged,
+    /// no solve), logged as `what`.
     fn polish(
         &mut self,
         set: &ModelSet,
@@ -1509,10 +1561,85 @@ impl Planner {
         settings: &OcpSettings,
         what: &str,
     ) -> Result<BvpReport, PlanError> {
+        if self.left == 0 {
+            return Ok(BvpReport::new(ghv_core::bvp::BvpStatus::MaxIterations));
+        }
+        let r = self.newton(set, goal, scales, settings, what, self.left)?;
+        self.left = self.left.saturating_sub(r.iterations);
+        Ok(r)
+    }
+
+    /// [`Planner::polish`] outside the budget, within its own Newton cap: the re-solves of a
+    /// found solution (a kept candidate, the reversal grid) after the search.
+    fn refine(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        settings: &OcpSettings,
+        what: &str,
+    ) -> Result<BvpReport, PlanError> {
+        self.newton(set, goal, scales, settings, what, usize::MAX)
+    }
+
+    fn newton(
+        &mut self,
+        set: &ModelSet,
+        goal: &Params,
+        scales: Scales,
+        settings: &OcpSettings,
+        what: &str,
+        cap: usize,
+    ) -> Result<BvpReport, PlanError> {
         let a = goal.ascent(set.models(), scales, settings)?;
-        let r = self.ws.solve(&a, &cold_bvp_settings())?;
+        let d = cold_bvp_settings();
+        let newton = BvpSettings {
+            max_iterations: d.max_iterations.min(cap),
+            ..d
+        };
+        let r = self.ws.solve(&a, &newton)?;
         self.log_solve(what, &r);
         Ok(r)
+    }
+
+    /// The failure of a cold solve whose Newton-iteration budget ran out before a path
+    /// converged: where the last path stopped ([`Planner::budget_note`] completes it).
+    fn budget_spent(&self) -> PlanError {
+        let (status, link, reached) = self.last_failure.clone().unwrap_or((
+            format!("{:?}", ghv_core::bvp::BvpStatus::MaxIterations),
+            String::new(),
+            0.0,
+        ));
+        PlanError::NotConverged {
+            status,
+            iterations: 0,
+            link,
+            reached,
+            reason: String::new(),
+        }
+    }
+
+    /// A cold solve's failure once its budget is spent: the reason says so and the iterations
+    /// are the budget's.
+    fn budget_note(&self, e: PlanError) -> PlanError {
+        match e {
+            PlanError::NotConverged {
+                status,
+                link,
+                reached,
+                ..
+            } if self.left == 0 => PlanError::NotConverged {
+                status,
+                iterations: self.budget,
+                link,
+                reached,
+                reason: format!(
+                    "the cold solve's budget of {} Newton iterations spent, no path reached the target",
+                    self.budget
+                ),
+            },
+            e => e,
+        }
     }
 
     /// A cold solve of `goal` with `base` (`solve_cold`): the report and the start string.
@@ -1531,9 +1658,14 @@ impl Planner {
     ) -> Result<(ColdStartReport, String), PlanError> {
         let m = sc.solver.intervals();
         let d = ColdStartSettings::default();
+        // Within what the solve's budget has left.
+        let cap = budget.unwrap_or(d.max_newton_iterations).min(self.left);
+        if cap == 0 {
+            return Err(self.budget_spent());
+        }
         let cs = ColdStartSettings {
             continuation: self.continuation,
-            max_newton_iterations: budget.unwrap_or(d.max_newton_iterations),
+            max_newton_iterations: cap,
             atlas_end_tol_residual: if then_polished {
                 FIRST_STAGE_END_TOL_RESIDUAL
             } else {
@@ -1543,6 +1675,7 @@ impl Planner {
         };
         let models = set.models();
         let verbose = self.verbose;
+        let furthest = std::cell::Cell::new((None::<ColdStage>, 0.0));
         let pb = ColdProblem {
             base: *base,
             m_max: sc.solver.max_intervals(),
@@ -1553,12 +1686,37 @@ impl Planner {
             if verbose {
                 eprintln!("  {link:>20} s = {s:.5}: {}", solve_line(r));
             }
+            // The furthest any path got: what a failure reports.
+            if r.converged() && s > furthest.get().1 {
+                furthest.set((Some(link), s));
+            }
         });
         // The stored solution is loaded onto this grid (`AscentWorkspace::load`).
         self.ws.grid = self.grid;
         let (r, path, sym) = solve_cold(&mut self.ws, pb)?;
+        self.left = self.left.saturating_sub(r.newton_iterations);
         if !r.converged() {
-            return Err(PlanError::from(&r));
+            let mut e = PlanError::from(&r);
+            if let PlanError::NotConverged {
+                status,
+                link,
+                reached,
+                ..
+            } = &mut e
+            {
+                // The furthest path's stage and reach where it beat the last path's.
+                if let (Some(stage), s) = furthest.get() {
+                    if s > *reached {
+                        *link = match stage {
+                            ColdStage::FromAtlas(k) => format!("from atlas entry {k}"),
+                            other => other.name().to_string(),
+                        };
+                        *reached = s;
+                    }
+                }
+                self.last_failure = Some((status.clone(), link.clone(), *reached));
+            }
+            return Err(e);
         }
         let from = match path {
             ColdPath::StoredSeed => "from the stored nominal solution".to_string(),
@@ -1668,6 +1826,14 @@ impl Planner {
         let pi = core::f64::consts::PI;
         let eps_roll = goal_eps_roll(goal);
         let verbose = self.verbose;
+        // Within what the solve's budget has left.
+        if self.left == 0 {
+            return Err(self.budget_spent());
+        }
+        let cs = ContinuationSettings {
+            max_newton_iterations: self.left,
+            ..self.continuation
+        };
         rep = self.ws.continuation(
             |s| {
                 let b = OcpSettings {
@@ -1677,9 +1843,10 @@ impl Planner {
                 };
                 goal.ascent(models, scales, &b)
             },
-            &self.continuation,
+            &cs,
             step_log(verbose, "bank limit"),
         )?;
+        self.left = self.left.saturating_sub(rep.newton_iterations);
         if !rep.converged() {
             return Err(PlanError::NotConverged {
                 status: format!("{:?}", rep.last.status),

@@ -254,6 +254,10 @@ pub struct SolverSpec {
     /// uniform grid, which the guidance flies, whatever this says).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reversal_grid: Option<bool>,
+    /// Newton-iteration budget of a cold solve (`Planner::max_newton_iterations`, default
+    /// `plan::COLD_BUDGET_ITERATIONS`): past it the solve fails, saying so.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_newton_iterations: Option<usize>,
 }
 
 impl SolverSpec {
@@ -598,6 +602,14 @@ impl Scenario {
         check("tolerance.flight_path_deg", to.flight_path_deg, 0.0, 90.0)?;
         check("tolerance.inclination_deg", to.inclination_deg, 0.0, 90.0)?;
         self.faults.validate()?;
+        if let Some(n) = self.solver.max_newton_iterations {
+            if !(1..=1_000_000).contains(&n) {
+                return Err(bad(
+                    "solver.max_newton_iterations",
+                    format!("{n} is outside [1, 1000000]"),
+                ));
+            }
+        }
         Ok(())
     }
 }

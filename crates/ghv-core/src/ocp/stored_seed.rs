@@ -214,8 +214,9 @@ where
 /// The atlas part of [`solve_cold`]: the goal mapped into the atlas frame ([`AtlasMap`]),
 /// continued from the nearest entries that are nearer than the stored seed (at most
 /// [`ColdStartSettings::atlas_tries`], each within
-/// [`ColdStartSettings::atlas_newton_iterations`] and the whole budget); the solution mapped
-/// back. `Err(iterations)` when none converged (or the atlas does not apply: 0).
+/// [`ColdStartSettings::atlas_newton_iterations`] and the whole budget; all on `pb.m`
+/// intervals first, then the finer grids); the solution mapped back. `Err(iterations)` when
+/// none converged (or the atlas does not apply: 0).
 #[allow(clippy::type_complexity)]
 fn solve_from_atlas<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
@@ -235,53 +236,80 @@ where
     let (cand, n) = nearest_entries::<MAX_ATLAS_TRIES>(atlas, &image_goal);
     let flipped = NorthFlipped(pb.models.wind);
     let mut iterations = 0;
-    for &(k, _) in cand[..n].iter().take(pb.settings.atlas_tries) {
-        // The stored seed is nearer than the rest: today's path from it.
-        let Some(k) = k else { break };
-        let left = pb.settings.max_newton_iterations.saturating_sub(iterations);
-        if left == 0 {
-            break;
-        }
-        let cap = left.min(pb.settings.atlas_newton_iterations);
-        let atlas_halvings = pb.settings.atlas_max_halvings;
-        let atlas_tol = pb.settings.atlas_path_tol_residual;
-        let atlas_fraction = pb.settings.atlas_predictor_fraction;
-        let atlas_end_tol = pb.settings.atlas_end_tol_residual;
-        let mut sub = pb.reborrow();
-        if map.symmetry.mirrored {
-            sub.models = Models {
-                wind: &flipped,
-                ..sub.models
-            };
-        }
-        sub.goal = image_goal;
-        sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
-        let newton = &mut sub.settings.continuation.newton;
-        newton.max_halvings = newton.max_halvings.min(atlas_halvings);
-        sub.settings.continuation.path_tol_residual = atlas_tol;
-        sub.settings.continuation.predictor_fraction = atlas_fraction;
-        sub.settings.continuation.end_tol_residual = atlas_end_tol;
-        let e = &atlas[k];
-        let att = continue_from_entry(
-            ws,
-            &mut sub,
-            Some(e),
-            &e.params,
-            ColdStage::FromAtlas(k),
-            cap,
-        )?;
-        iterations += att.newton_iterations;
-        if att.converged {
-            map.map_back(ws);
-            let r = ColdStartReport {
-                status: ColdStartStatus::Converged,
-                links_done: ColdStartLink::ALL.len(),
-                reached: 1.0,
-                steps: att.steps,
-                newton_iterations: iterations,
-                last: att.last,
-            };
-            return Ok(Ok((r, ColdPath::Atlas(k), map.symmetry)));
+    // The entries nearer than the stored seed (which is tried by today's path after them).
+    let tries = cand[..n]
+        .iter()
+        .take(pb.settings.atlas_tries)
+        .take_while(|c| c.0.is_some())
+        .count();
+    // Two passes: every entry on `pb.m` intervals first, then the finer grids for those that
+    // stalled near the end (cheapest first: an iteration on twice the grid costs twice, and
+    // an entry that folds short of the goal on `pb.m` mostly folds on the finer grid too,
+    // where a farther entry reaches the goal on `pb.m`: seed 1140850's draw 14 of the envelope
+    // test, whose nearest seven entries fold at s = 0.989-0.997 on both grids).
+    let mut spent = [0usize; MAX_ATLAS_TRIES];
+    let mut near = [false; MAX_ATLAS_TRIES];
+    for finer in [false, true] {
+        for (j, c) in cand[..tries].iter().enumerate() {
+            let Some(k) = c.0 else { break };
+            if finer && !(near[j] && 2 * pb.m.max(1) <= pb.m_max) {
+                continue;
+            }
+            let left = pb.settings.max_newton_iterations.saturating_sub(iterations);
+            let cap = left.min(pb.settings.atlas_newton_iterations.saturating_sub(spent[j]));
+            if left == 0 {
+                return Ok(Err(iterations));
+            }
+            if cap == 0 {
+                continue;
+            }
+            let atlas_halvings = pb.settings.atlas_max_halvings;
+            let atlas_tol = pb.settings.atlas_path_tol_residual;
+            let atlas_fraction = pb.settings.atlas_predictor_fraction;
+            let atlas_end_tol = pb.settings.atlas_end_tol_residual;
+            let mut sub = pb.reborrow();
+            if map.symmetry.mirrored {
+                sub.models = Models {
+                    wind: &flipped,
+                    ..sub.models
+                };
+            }
+            sub.goal = image_goal;
+            sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
+            let newton = &mut sub.settings.continuation.newton;
+            newton.max_halvings = newton.max_halvings.min(atlas_halvings);
+            sub.settings.continuation.path_tol_residual = atlas_tol;
+            sub.settings.continuation.predictor_fraction = atlas_fraction;
+            sub.settings.continuation.end_tol_residual = atlas_end_tol;
+            if finer {
+                sub.m = 2 * sub.m.max(1);
+            } else {
+                sub.m_max = sub.m;
+            }
+            let e = &atlas[k];
+            let att = continue_from_entry(
+                ws,
+                &mut sub,
+                Some(e),
+                &e.params,
+                ColdStage::FromAtlas(k),
+                cap,
+            )?;
+            iterations += att.newton_iterations;
+            spent[j] += att.newton_iterations;
+            near[j] = !att.converged && att.reached >= pb.settings.refine_reached;
+            if att.converged {
+                map.map_back(ws);
+                let r = ColdStartReport {
+                    status: ColdStartStatus::Converged,
+                    links_done: ColdStartLink::ALL.len(),
+                    reached: 1.0,
+                    steps: att.steps,
+                    newton_iterations: iterations,
+                    last: att.last,
+                };
+                return Ok(Ok((r, ColdPath::Atlas(k), map.symmetry)));
+            }
         }
     }
     Ok(Err(iterations))
