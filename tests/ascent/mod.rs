@@ -1171,7 +1171,7 @@ fn g_alpha_bound_across_the_range() {
 /// relaxed at 4 midpoints (`Planner::near_exact`), where neither smoothing alone converges.
 #[test]
 #[ignore = "four cold solves (~25 s in release)"]
-fn g_alpha_bound_gap_75kft_to_190k_and_200k_16k() {
+fn alpha_bound_75kft_to_190k_and_200k_at_16k_converges() {
     let hfs = [190_000.0, 200_000.0];
     let (bounded, mut failures) = series("75k/16k alpha<=8.5", 75_000.0, 16_000.0, &hfs, Some(8.5));
     let (free, f) = series("75k/16k", 75_000.0, 16_000.0, &hfs, None);

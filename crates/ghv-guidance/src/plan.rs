@@ -628,7 +628,9 @@ pub const COLD_CORNER_LADDER_M: [f64; 3] = [100.0, 10.0, 1.0];
 /// ([`ColdStartSettings::max_newton_iterations`]), so where the exact path converged before the
 /// relaxed first stage, its extremal is still found (envelope draw 27 of seed 99: the relaxed
 /// candidate is 7,179 lb lighter than the whole chain's extremal, found after 4,229 iterations;
-/// with 2,000 it was missed). A cold solve therefore spends at most twice that plus its polishes.
+/// with 2,000 it was missed). Within the cold solve's budget ([`COLD_BUDGET_ITERATIONS`]),
+/// so by default the check gets what the first path left of 600; `--all-extremals` gives it
+/// this whole cap ([`EXTREMAL_FAMILY_ITERATIONS`]).
 pub const COLD_EXACT_RETRY_ITERATIONS: usize = 5_000;
 
 /// Newton-iteration budget of a whole cold solve ([`Planner::max_newton_iterations`],
