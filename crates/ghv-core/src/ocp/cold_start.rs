@@ -287,6 +287,19 @@ pub struct ColdStartSettings {
     /// a solve: the envelope test's 40 draws' iterations sum 10,056 -> 9,951, the same
     /// weights; README, session 17).
     pub atlas_end_tol_residual: f64,
+    /// [`ContinuationSettings::min_step`] of an atlas try (the stored seed's paths and the
+    /// chain keep `continuation`'s, 1e-4): a try that folds short of the goal gives up
+    /// sooner. With [`ColdStartSettings::atlas_local_fallback`] off: over seven seeds of 40
+    /// envelope draws Newton iterations fall 3-11 % per seed, seed 2011's draw 7 converges
+    /// within the planner's 600-iteration budget, and every final weight is the same but one,
+    /// which returns to its value before the budget (README, session 19). The smallest step an
+    /// envelope draw's successful first-stage try accepted was 8.6e-4, most above 2e-3.
+    pub atlas_min_step: f64,
+    /// [`ContinuationSettings::local_fallback`] of an atlas try (false; the stored seed's paths
+    /// and the chain keep `continuation`'s): a try whose step fell below its minimum stops
+    /// instead of following the current maximum of H from its last good step (which near a
+    /// fold repeats the same failed solves).
+    pub atlas_local_fallback: bool,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -308,6 +321,8 @@ impl Default for ColdStartSettings {
             atlas_path_tol_residual: 1e-4,
             atlas_predictor_fraction: 0.6,
             atlas_end_tol_residual: 0.0,
+            atlas_min_step: 1e-3,
+            atlas_local_fallback: false,
             continuation: ContinuationSettings::default(),
         }
     }
@@ -355,6 +370,13 @@ impl ColdStartSettings {
             self.atlas_end_tol_residual,
             0.0,
             1.0,
+        )?;
+        // An atlas try's steps start at the continuation's first step.
+        Error::in_range(
+            "cold start atlas_min_step",
+            self.atlas_min_step,
+            f64::MIN_POSITIVE,
+            self.continuation.first_step,
         )?;
         if self.atlas_tries > super::MAX_ATLAS_TRIES || self.atlas_newton_iterations == 0 {
             return Err(Error::Invalid {

@@ -267,6 +267,8 @@ where
             let atlas_tol = pb.settings.atlas_path_tol_residual;
             let atlas_fraction = pb.settings.atlas_predictor_fraction;
             let atlas_end_tol = pb.settings.atlas_end_tol_residual;
+            let (atlas_min_step, atlas_fallback) =
+                (pb.settings.atlas_min_step, pb.settings.atlas_local_fallback);
             let mut sub = pb.reborrow();
             if map.symmetry.mirrored {
                 sub.models = Models {
@@ -281,6 +283,8 @@ where
             sub.settings.continuation.path_tol_residual = atlas_tol;
             sub.settings.continuation.predictor_fraction = atlas_fraction;
             sub.settings.continuation.end_tol_residual = atlas_end_tol;
+            sub.settings.continuation.min_step = atlas_min_step;
+            sub.settings.continuation.local_fallback = atlas_fallback;
             if finer {
                 sub.m = 2 * sub.m.max(1);
             } else {
