@@ -136,13 +136,35 @@ impl Replay {
         tf_s: f64,
         ctl: &dyn Fn(f64) -> (f64, f64),
     ) -> Result<Terminal, ghv_core::Error> {
+        self.fly_relaxed(tf_s, &|tau| {
+            let (a, r) = ctl(tau);
+            [(1.0, a, r), (0.0, a, r)]
+        })
+    }
+
+    /// [`Replay::fly`] with a relaxed control `ctl(tau) -> [(1 - w, alpha, roll), (w, alpha2,
+    /// roll2)]`: the state rates are the convex combination of the two controls' (a chattering
+    /// control, as a solution with relaxed switches is solved: `ControlLaw::relaxed_at`).
+    pub(crate) fn fly_relaxed(
+        &self,
+        tf_s: f64,
+        ctl: &dyn Fn(f64) -> [(f64, f64, f64); 2],
+    ) -> Result<Terminal, ghv_core::Error> {
         let models = self.models.models();
         let env = self.env;
         let tf = env.scales.time(tf_s);
         let h = tf / self.steps as f64;
         let mut f = |t: f64, x: &[f64; 7]| {
-            let (alpha, roll) = ctl(t / tf);
-            state_derivative(&models, &env, x, &Control { alpha, roll }, 2.0).map(|(d, _)| d)
+            let [(w1, a1, r1), (w2, a2, r2)] = ctl(t / tf);
+            let rate = |alpha, roll| {
+                state_derivative(&models, &env, x, &Control { alpha, roll }, 2.0).map(|(d, _)| d)
+            };
+            let d1 = rate(a1, r1)?;
+            if w2 == 0.0 {
+                return Ok(d1);
+            }
+            let d2 = rate(a2, r2)?;
+            Ok(core::array::from_fn(|i| w1 * d1[i] + w2 * d2[i]))
         };
         let mut x = self.x0;
         for k in 0..self.steps {
@@ -824,8 +846,8 @@ fn e_grid_convergence_second_order() {
 
 /// Re-targets a control family to the four terminal conditions by Newton's method with
 /// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
-/// alpha slope over tau, roll offset) (rad), alpha clamped to the scenario's bounds. Returns the
-/// converged terminal state and z.
+/// alpha slope over tau, roll offset) (rad), alpha clamped to the scenario's bounds (the model's
+/// range where unset). Returns the converged terminal state and z.
 pub(crate) fn retarget(
     rp: &Replay,
     sc: &Scenario,
@@ -835,14 +857,10 @@ pub(crate) fn retarget(
     // The perturbed and re-targeted alpha stays within the scenario's bounds (clamped): the
     // comparison is among feasible controls (an offset would otherwise lift a bound arc above
     // its bound and gain weight no feasible control can).
-    let lo = sc
-        .constraints
-        .alpha_min_deg
-        .map_or(f64::NEG_INFINITY, |a| a / DEG);
-    let hi = sc
-        .constraints
-        .alpha_max_deg
-        .map_or(f64::INFINITY, |a| a / DEG);
+    // Unset bounds are the model's alpha range (as the solve's: `[constraints]`' defaults).
+    let (amin, amax) = ghv_guidance::config::alpha_envelope_deg();
+    let lo = sc.constraints.alpha_min_deg.unwrap_or(amin) / DEG;
+    let hi = sc.constraints.alpha_max_deg.unwrap_or(amax) / DEG;
     let ctl = |z: &[f64; 4]| {
         let z = *z;
         move |tau: f64| {

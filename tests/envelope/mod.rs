@@ -40,9 +40,13 @@ fn reflight_miss(sc: &Scenario, s: &Solution) -> Result<[f64; 4], String> {
         .control_law(sc, s)
         .map_err(|e| format!("no control law: {e}"))?;
     let t_f = law.final_time_s();
-    rp.fly(rp.tf_s, &|tau| law.at(tau * t_f).expect("control law"))
-        .map(|t| terminal_errors(sc, &t))
-        .map_err(|e| format!("RK4 re-flight failed: {e}"))
+    // A solution with relaxed switches flies its relaxed (chattering) control where they are
+    // relaxed, as it was solved; elsewhere the maximizer of H alone.
+    rp.fly_relaxed(rp.tf_s, &|tau| {
+        law.relaxed_at(tau * t_f).expect("control law")
+    })
+    .map(|t| terminal_errors(sc, &t))
+    .map_err(|e| format!("RK4 re-flight failed: {e}"))
 }
 
 /// Envelope draw 6 (its roll reverses by 89 deg between two intervals of the uniform grid,

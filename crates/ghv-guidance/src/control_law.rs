@@ -37,6 +37,27 @@ impl ControlLaw {
     /// The control (angle of attack, roll about the relative velocity; rad) at `time_s` seconds
     /// from the start (clamped to the flight).
     pub fn at(&self, time_s: f64) -> Result<(f64, f64), PlanError> {
+        let c = self.solution_at(time_s)?;
+        Ok((c.alpha, c.roll))
+    }
+
+    /// The relaxed control at `time_s` of a solution that keeps relaxed switches
+    /// ([`Solution::mix_eps`] > 0): the maximizer of H and the second-best maximizer with the
+    /// weight of the second, `[(1 - w, alpha, roll), (w, alpha2, roll2)]`; the rates it flies
+    /// are their convex combination (a chattering control; `ghv_core::ocp` `rhs_relaxed`, the
+    /// solve's own dynamics). Where no switch is relaxed, `w` is 0 and the second is the first.
+    pub fn relaxed_at(&self, time_s: f64) -> Result<[(f64, f64, f64); 2], PlanError> {
+        let c = self.solution_at(time_s)?;
+        if !(c.mix > 0.0) {
+            return Ok([(1.0, c.alpha, c.roll), (0.0, c.alpha, c.roll)]);
+        }
+        Ok([
+            (1.0 - c.mix, c.alpha, c.roll),
+            (c.mix, c.alt_alpha, c.alt_roll),
+        ])
+    }
+
+    fn solution_at(&self, time_s: f64) -> Result<ghv_core::ocp::ControlSolution, PlanError> {
         ghv_core::Error::finite("control law time", time_s)?;
         let tau = (time_s / self.tf_s).clamp(0.0, 1.0);
         let m = self.nodes.len() - 1;
@@ -57,8 +78,14 @@ impl ControlLaw {
             self.roll[k + 1]
         };
         let models = self.set.models();
-        let c = optimal_control(&models, &self.env, &self.settings, &x, &p, hint)?;
-        Ok((c.alpha, c.roll))
+        Ok(optimal_control(
+            &models,
+            &self.env,
+            &self.settings,
+            &x,
+            &p,
+            hint,
+        )?)
     }
 
     /// Final time of the solution (s).
@@ -79,7 +106,11 @@ impl Planner {
         set.atmosphere.corner_smoothing_m = sol.corner_smoothing_m;
         let max_roll = sc.constraints.max_roll()?;
         let models = set.models();
-        let settings = control_settings(&goal, max_roll, &models);
+        // The solve's own control definition, its relaxed switches included.
+        let settings = OcpSettings {
+            mix_eps: sol.mix_eps,
+            ..control_settings(&goal, max_roll, &models)
+        };
         let env = Environment {
             scales: Scales::new(sc.initial.weight_lb),
             omega: goal.omega,
