@@ -244,6 +244,19 @@ def test_failed_solve_raises_convergence_error_and_releases_the_gil():
     assert ticks > 0.2 * elapsed / 0.005, (ticks, elapsed)
 
 
+def test_cold_budget_key_bounds_the_solve():
+    """[solver] max_newton_iterations: the nominal case (6 Newton iterations from the stored
+    seed) with a budget of 2 raises ConvergenceError after exactly 2, saying the budget is
+    spent; 0 is an invalid scenario naming the key."""
+    with pytest.raises(ghv.ConvergenceError) as info:
+        ghv.solve("[solver]\nmax_newton_iterations = 2\n")
+    e = info.value
+    assert e.iterations == 2, str(e)
+    assert "budget of 2 Newton iterations spent" in str(e)
+    with pytest.raises(ValueError, match="solver.max_newton_iterations"):
+        ghv.solve("[solver]\nmax_newton_iterations = 0\n")
+
+
 def test_target_beyond_the_models_is_refused_with_the_reason():
     # 26,000 ft/s at 130,000 ft: Mach at least 24.10 at the target (GHAME's range ends at 24),
     # refused before the solve (it used to fail after ~20 s of continuation).
