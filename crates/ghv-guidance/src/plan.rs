@@ -994,7 +994,7 @@ impl Planner {
                     let (from, before) = (self.ws.grid, self.ws.nodes[..=m].to_vec());
                     self.ws.grid = grid;
                     self.ws.load_on(&before, None, from, m)?;
-                    let p = self.refine(set, goal, scales, settings, "reversal grid")?;
+                    let p = self.polish(set, goal, scales, settings, "reversal grid", false)?;
                     iterations += p.iterations;
                     if !p.converged() {
                         break;
@@ -1015,7 +1015,7 @@ impl Planner {
         // The kept solution back in the workspace, its controls re-evaluated by a solve.
         self.ws.grid = grid;
         self.ws.load_on(&kept_nodes, None, grid, m)?;
-        let mut r = self.refine(set, goal, scales, settings, "reversal grid")?;
+        let mut r = self.polish(set, goal, scales, settings, "reversal grid", false)?;
         iterations += r.iterations;
         if !r.converged() {
             self.load_uniform(&nodes, &controls)?;
@@ -1371,7 +1371,7 @@ impl Planner {
             " with exact switches"
         };
         let start = format!("{start} on the smoothed models{switches}, then the exact ones");
-        let polish = self.polish(set, goal, scales, &exact, "exact polish")?;
+        let polish = self.polish(set, goal, scales, &exact, "exact polish", true)?;
         r.newton_iterations += polish.iterations;
         if polish.converged() {
             r.last = polish;
@@ -1412,7 +1412,7 @@ impl Planner {
             mix_eps: COLD_MIX_EPS,
             ..*exact
         };
-        let p = self.polish(set, goal, scales, &mixed, "relaxed polish")?;
+        let p = self.polish(set, goal, scales, &mixed, "relaxed polish", true)?;
         r.newton_iterations += p.iterations;
         if p.converged() {
             r.last = p;
@@ -1439,7 +1439,8 @@ impl Planner {
             let mut ok = true;
             for w in COLD_CORNER_LADDER_M {
                 cornered.atmosphere.corner_smoothing_m = w;
-                let p = self.polish(&cornered, goal, scales, settings, "corners sharpened")?;
+                let p =
+                    self.polish(&cornered, goal, scales, settings, "corners sharpened", true)?;
                 r.newton_iterations += p.iterations;
                 r.last = p;
                 ok = p.converged();
@@ -1536,7 +1537,7 @@ impl Planner {
         // The candidate back in the workspace, its controls re-evaluated by a solve there.
         self.ws.grid = self.grid;
         self.ws.load_on(&c.nodes, None, self.grid, mc)?;
-        let p = self.refine(&c.models, goal, scales, &c.settings, "candidate")?;
+        let p = self.polish(&c.models, goal, scales, &c.settings, "candidate", false)?;
         let mut out = c.outcome;
         out.report.newton_iterations += retry + p.iterations;
         if !p.converged() {
@@ -1553,8 +1554,9 @@ impl Planner {
     }
 
     /// One Newton solve of `goal` on `set` with `settings` from the nodes in the workspace
-    /// ([`cold_bvp_settings`]) within what the solve's budget has left (none: not converged,
-    /// no solve), logged as `what`.
+    /// ([`cold_bvp_settings`]), logged as `what`. `budgeted`: within what the solve's budget has
+    /// left (none: not converged, no solve); else outside it, within its own cap alone (the
+    /// re-solves of a found solution after the search: a kept candidate, the reversal grid).
     fn polish(
         &mut self,
         set: &ModelSet,
@@ -1562,37 +1564,12 @@ impl Planner {
         scales: Scales,
         settings: &OcpSettings,
         what: &str,
+        budgeted: bool,
     ) -> Result<BvpReport, PlanError> {
-        if self.left == 0 {
+        let cap = if budgeted { self.left } else { usize::MAX };
+        if cap == 0 {
             return Ok(BvpReport::new(ghv_core::bvp::BvpStatus::MaxIterations));
         }
-        let r = self.newton(set, goal, scales, settings, what, self.left)?;
-        self.left = self.left.saturating_sub(r.iterations);
-        Ok(r)
-    }
-
-    /// [`Planner::polish`] outside the budget, within its own Newton cap: the re-solves of a
-    /// found solution (a kept candidate, the reversal grid) after the search.
-    fn refine(
-        &mut self,
-        set: &ModelSet,
-        goal: &Params,
-        scales: Scales,
-        settings: &OcpSettings,
-        what: &str,
-    ) -> Result<BvpReport, PlanError> {
-        self.newton(set, goal, scales, settings, what, usize::MAX)
-    }
-
-    fn newton(
-        &mut self,
-        set: &ModelSet,
-        goal: &Params,
-        scales: Scales,
-        settings: &OcpSettings,
-        what: &str,
-        cap: usize,
-    ) -> Result<BvpReport, PlanError> {
         let a = goal.ascent(set.models(), scales, settings)?;
         let d = cold_bvp_settings();
         let newton = BvpSettings {
@@ -1600,6 +1577,9 @@ impl Planner {
             ..d
         };
         let r = self.ws.solve(&a, &newton)?;
+        if budgeted {
+            self.left = self.left.saturating_sub(r.iterations);
+        }
         self.log_solve(what, &r);
         Ok(r)
     }
