@@ -20,7 +20,8 @@ use toml::{Table, Value};
 /// velocity_frame, latitude_deg, longitude_deg, weight_lb), `target` (altitude_ft, speed_ft_s,
 /// inclination_deg, flight_path_deg), `earth` (rotating), `constraints` (alpha_min_deg,
 /// alpha_max_deg, max_bank_deg), `model` (density_factor, thrust_factor, cl0_factor: the planning
-/// models), `solver` (nodes, max_nodes, deferred_correction, reversal_grid, max_newton_iterations); read by `ghv.simulate` only: `guidance`
+/// models), `solver` (nodes, max_nodes, deferred_correction, reversal_grid,
+/// max_newton_iterations); read by `ghv.simulate` only: `guidance`
 /// (rate_hz, freeze_tf_s, open_loop_last_s, wind, smooth_models, qbar_max_psf, qbar_lookahead_s, throttle_min,
 /// max_cycle_iterations, real_time_iterations, reuse_factorization), `truth` (density_factor, density_sinusoid, thrust_factor, cl0_factor,
 /// wind, step_s, attitude_lag_s) and `tolerance` (altitude_ft, speed_ft_s, flight_path_deg,
