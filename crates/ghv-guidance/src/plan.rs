@@ -727,9 +727,9 @@ pub struct Planner {
     /// The budget of the solve under way and what is left of it.
     budget: usize,
     left: usize,
-    /// The last cold path's failure in the solve under way (its Newton status, link and how
-    /// far it got): what a spent budget reports.
-    last_failure: Option<(String, String, f64)>,
+    /// The last cold path's failure in the solve under way (with the furthest path's link and
+    /// reach): what a spent budget reports.
+    last_failure: Option<PlanError>,
 }
 
 impl Default for Planner {
@@ -1587,18 +1587,15 @@ impl Planner {
     /// The failure of a cold solve whose Newton-iteration budget ran out before a path
     /// converged: where the last path stopped ([`Planner::budget_note`] completes it).
     fn budget_spent(&self) -> PlanError {
-        let (status, link, reached) = self.last_failure.clone().unwrap_or((
-            format!("{:?}", ghv_core::bvp::BvpStatus::MaxIterations),
-            String::new(),
-            0.0,
-        ));
-        PlanError::NotConverged {
-            status,
-            iterations: 0,
-            link,
-            reached,
-            reason: String::new(),
-        }
+        self.last_failure
+            .clone()
+            .unwrap_or_else(|| PlanError::NotConverged {
+                status: format!("{:?}", ghv_core::bvp::BvpStatus::MaxIterations),
+                iterations: 0,
+                link: String::new(),
+                reached: 0.0,
+                reason: String::new(),
+            })
     }
 
     /// A cold solve's failure once its budget is spent: the reason says so and the iterations
@@ -1679,13 +1676,7 @@ impl Planner {
         self.left = self.left.saturating_sub(r.newton_iterations);
         if !r.converged() {
             let mut e = PlanError::from(&r);
-            if let PlanError::NotConverged {
-                status,
-                link,
-                reached,
-                ..
-            } = &mut e
-            {
+            if let PlanError::NotConverged { link, reached, .. } = &mut e {
                 // The furthest path's stage and reach where it beat the last path's.
                 if let (Some(stage), s) = furthest.get() {
                     if s > *reached {
@@ -1696,8 +1687,8 @@ impl Planner {
                         *reached = s;
                     }
                 }
-                self.last_failure = Some((status.clone(), link.clone(), *reached));
             }
+            self.last_failure = Some(e.clone());
             return Err(e);
         }
         let from = match path {

@@ -247,6 +247,18 @@ where
     // an entry that folds short of the goal on `pb.m` mostly folds on the finer grid too,
     // where a farther entry reaches the goal on `pb.m`: seed 1140850's draw 14 of the envelope
     // test, whose nearest seven entries fold at s = 0.989-0.997 on both grids).
+    // An atlas try's step control (the stored seed's paths and the chain keep the settings').
+    let st = &pb.settings;
+    let mut atlas_continuation = ContinuationSettings {
+        path_tol_residual: st.atlas_path_tol_residual,
+        predictor_fraction: st.atlas_predictor_fraction,
+        end_tol_residual: st.atlas_end_tol_residual,
+        min_step: st.atlas_min_step,
+        local_fallback: st.atlas_local_fallback,
+        ..st.continuation
+    };
+    let newton = &mut atlas_continuation.newton;
+    newton.max_halvings = newton.max_halvings.min(st.atlas_max_halvings);
     let mut spent = [0usize; MAX_ATLAS_TRIES];
     let mut near = [false; MAX_ATLAS_TRIES];
     for finer in [false, true] {
@@ -263,12 +275,6 @@ where
             if cap == 0 {
                 continue;
             }
-            let atlas_halvings = pb.settings.atlas_max_halvings;
-            let atlas_tol = pb.settings.atlas_path_tol_residual;
-            let atlas_fraction = pb.settings.atlas_predictor_fraction;
-            let atlas_end_tol = pb.settings.atlas_end_tol_residual;
-            let (atlas_min_step, atlas_fallback) =
-                (pb.settings.atlas_min_step, pb.settings.atlas_local_fallback);
             let mut sub = pb.reborrow();
             if map.symmetry.mirrored {
                 sub.models = Models {
@@ -278,13 +284,7 @@ where
             }
             sub.goal = image_goal;
             sub.scales = crate::units::Scales::new(ATLAS_WEIGHT_LB);
-            let newton = &mut sub.settings.continuation.newton;
-            newton.max_halvings = newton.max_halvings.min(atlas_halvings);
-            sub.settings.continuation.path_tol_residual = atlas_tol;
-            sub.settings.continuation.predictor_fraction = atlas_fraction;
-            sub.settings.continuation.end_tol_residual = atlas_end_tol;
-            sub.settings.continuation.min_step = atlas_min_step;
-            sub.settings.continuation.local_fallback = atlas_fallback;
+            sub.settings.continuation = atlas_continuation;
             if finer {
                 sub.m = 2 * sub.m.max(1);
             } else {
