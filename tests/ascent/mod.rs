@@ -86,6 +86,9 @@ pub(crate) struct Replay {
     taus: Vec<f64>,
     /// RK4 steps (fixed, so the terminal state is smooth in tf).
     steps: usize,
+    /// A relaxed solution's control law sampled at the RK4 stages' scaled times
+    /// `j / (2 steps)` ([`Replay::with_relaxed_law`]); `None`: the node controls.
+    relaxed: Option<Vec<[(f64, f64, f64); 2]>>,
 }
 
 impl Replay {
@@ -126,6 +129,40 @@ impl Replay {
             roll,
             taus,
             steps: (tf_s / step_s).ceil() as usize,
+            relaxed: None,
+        }
+    }
+
+    /// The replay of a solution with relaxed switches: its base control is `law`'s relaxed
+    /// (chattering) control, sampled once at every RK4 stage (the stages' scaled times do not
+    /// move with tf: the step count is fixed), not the node controls, which keep only the
+    /// maximizer at each node.
+    pub(crate) fn with_relaxed_law(mut self, law: &ghv_guidance::control_law::ControlLaw) -> Self {
+        let n = 2 * self.steps;
+        let t_f = law.final_time_s();
+        self.relaxed = Some(
+            (0..=n)
+                .map(|j| {
+                    law.relaxed_at(j as f64 / n as f64 * t_f)
+                        .expect("control law")
+                })
+                .collect(),
+        );
+        self
+    }
+
+    /// The unperturbed control at `tau`: the relaxed law's sample at that RK4 stage, else the
+    /// node controls interpolated (`how`) with weight 1.
+    pub(crate) fn base_control(&self, tau: f64, how: Interp) -> [(f64, f64, f64); 2] {
+        match &self.relaxed {
+            Some(table) => {
+                let n = table.len() - 1;
+                table[((tau * n as f64).round().max(0.0) as usize).min(n)]
+            }
+            None => {
+                let (a, r) = self.control(tau, how);
+                [(1.0, a, r), (0.0, a, r)]
+            }
         }
     }
 
@@ -861,16 +898,18 @@ pub(crate) fn retarget(
     let (amin, amax) = ghv_guidance::config::alpha_envelope_deg();
     let lo = sc.constraints.alpha_min_deg.unwrap_or(amin) / DEG;
     let hi = sc.constraints.alpha_max_deg.unwrap_or(amax) / DEG;
+    // The offsets and the bump move both controls of a relaxed solution alike.
     let ctl = |z: &[f64; 4]| {
         let z = *z;
         move |tau: f64| {
-            let (a, r) = rp.control(tau, Interp::Cubic);
-            ((a + z[1] + z[2] * tau + bump(tau)).clamp(lo, hi), r + z[3])
+            let da = z[1] + z[2] * tau + bump(tau);
+            rp.base_control(tau, Interp::Cubic)
+                .map(|(w, a, r)| (w, (a + da).clamp(lo, hi), r + z[3]))
         }
     };
     // Residual in comparable units: ft, ft/s, and 1e-4 deg for the angles.
     let resid = |z: &[f64; 4]| -> Result<([f64; 4], Terminal), String> {
-        let t = rp.fly(z[0], &ctl(z)).map_err(|e| e.to_string())?;
+        let t = rp.fly_relaxed(z[0], &ctl(z)).map_err(|e| e.to_string())?;
         let e = terminal_errors(sc, &t);
         Ok(([e[0], e[1], e[2] * 1e4, e[3] * 1e4], t))
     };

@@ -3,10 +3,11 @@
 //! re-derived from its parents. Both are `#[ignore]`d (minutes in release); `.ci/run` runs the
 //! re-derivation, and skips `gap_envelope_cold_start`, named `gap_` because it fails while the
 //! gap lasts (since session 14 every one of its 40 draws converges, but the optimality checks
-//! do not all pass: since session 18, on the deferred-corrected solutions, the RK4 re-flight
-//! misses on 2 of 40 (11, whose switches stay relaxed; 15, whose correction does not
-//! converge), 2 re-targeted bumps end 0.04-0.37 lb heavier, and the bumps' re-targeting does
-//! not converge on 4): run it with
+//! do not all pass: since session 20, on the deferred-corrected solutions, the RK4 re-flight
+//! meets the tolerances on all 40 (a relaxed solution flown with each interval's blend weight
+//! held, as solved), 2 re-targeted bumps end 0.04-0.37 lb heavier, and the bumps'
+//! re-targeting does not converge on 6 (9, 17, 24, 37; one bump of each of 11 and 15, which
+//! keep relaxed switches)): run it with
 //! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`
 //! (`GHV_ENVELOPE_DRAWS=6,16` for those draws only).
 
@@ -85,6 +86,30 @@ fn reversal_grid_resolves_the_roll_reversals_of_draw_6() {
     assert!((clustered.final_weight_lb - uniform.final_weight_lb).abs() < 1.0);
 }
 
+/// Envelope draw 11 keeps relaxed switches (a push-over of about one interval at 4 s, alpha at
+/// its lower end with the roll flipped, blended at 4 midpoints): its relaxed control law,
+/// each interval's blend weight held over it as the midpoint scheme solves it
+/// (`ControlLaw::relaxed_at`), re-flies by RK4 within the terminal tolerances. Weighted at
+/// each time by its own H gap instead, the re-flight missed by 5,000 ft (session 19).
+#[test]
+#[ignore = "a cold solve that spends the budget and an RK4 re-flight (~2 s in release)"]
+fn relaxed_switches_of_draw_11_refly_as_solved() {
+    let mut sc = envelope_scenarios(ENVELOPE_SEED, 12).remove(11);
+    sc.solver.deferred_correction = Some(true);
+    let s = Planner::new().solve(&sc, None).expect("draw 11");
+    assert!(
+        s.mix_eps > 0.0 && s.start.contains("switches relaxed"),
+        "{}",
+        s.start
+    );
+    let e = reflight_miss(&sc, &s).unwrap();
+    eprintln!(
+        "draw 11: {:.2} lb, re-flight miss {e:?}; {}",
+        s.final_weight_lb, s.start
+    );
+    assert!((0..4).all(|i| e[i].abs() <= REFLIGHT_TOL[i]), "{e:?}");
+}
+
 /// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
 /// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight (10 ms) of its
 /// controls within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg, the controls at any time the maximizer
@@ -124,7 +149,17 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
             return bad;
         }
     }
-    let rp = Replay::new(s, 0.05);
+    let mut rp = Replay::new(s, 0.05);
+    if s.mix_eps > 0.0 {
+        // Relaxed switches: re-targeted as they are flown, the relaxed control law.
+        match Planner::new().control_law(sc, s) {
+            Ok(law) => rp = rp.with_relaxed_law(&law),
+            Err(e) => {
+                bad.push(format!("{name}: no control law: {e}"));
+                return bad;
+            }
+        }
+    }
     let none = |_: f64| 0.0;
     let (base, zb) = match retarget(&rp, sc, &none, [rp.tf_s, 0.0, 0.0, 0.0]) {
         Ok((t, z, _)) => (t, z),

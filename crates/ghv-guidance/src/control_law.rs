@@ -29,6 +29,9 @@ pub struct ControlLaw {
     rates: Vec<[f64; NY]>,
     /// Node roll (rad), the search's hint.
     roll: Vec<f64>,
+    /// Per interval: the solve's weight of the second maximizer at its mean state (0: not
+    /// relaxed) and that maximizer's roll (rad).
+    interval_mix: Vec<(f64, f64)>,
     /// Final time (s).
     tf_s: f64,
 }
@@ -42,26 +45,58 @@ impl ControlLaw {
     }
 
     /// The relaxed control at `time_s` of a solution that keeps relaxed switches
-    /// ([`Solution::mix_eps`] > 0): the maximizer of H and the second-best maximizer with the
-    /// weight of the second, `[(1 - w, alpha, roll), (w, alpha2, roll2)]`; the rates it flies
-    /// are their convex combination (a chattering control; `ghv_core::ocp` `rhs_relaxed`, the
-    /// solve's own dynamics). Where no switch is relaxed, `w` is 0 and the second is the first.
+    /// ([`Solution::mix_eps`] > 0): two maximizers of H with their weights,
+    /// `[(1 - w, alpha, roll), (w, alpha2, roll2)]`; the rates it flies are their convex
+    /// combination (a chattering control; `ghv_core::ocp` `rhs_relaxed`, the solve's own
+    /// dynamics). `w` is the solve's own weight of the time's interval, held over it: the
+    /// midpoint scheme blends the two at the interval's mean state (Eq. (6.11)), so `w` is the
+    /// fraction of the interval flown on the second; weighting each time by its own H gap
+    /// instead flies a different duration wherever the gap crosses zero within an interval
+    /// (envelope draw 11: a one-interval push-over at 4 s, re-flown 5,000 ft low). Where the
+    /// interval's switch is not relaxed, `w` is 0 and the second is the first.
     pub fn relaxed_at(&self, time_s: f64) -> Result<[(f64, f64, f64); 2], PlanError> {
-        let c = self.solution_at(time_s)?;
+        let k = self.interval(time_s)?;
+        let (w, alt_roll) = self.interval_mix[k];
+        if !(w > 0.0) {
+            let c = self.solution_at(time_s)?;
+            return Ok([(1.0, c.alpha, c.roll), (0.0, c.alpha, c.roll)]);
+        }
+        // Both maximizers at this time (any gap blends: the weight is the interval's).
+        let c = self.solution_with(time_s, f64::MAX)?;
         if !(c.mix > 0.0) {
             return Ok([(1.0, c.alpha, c.roll), (0.0, c.alpha, c.roll)]);
         }
-        Ok([
-            (1.0 - c.mix, c.alpha, c.roll),
-            (c.mix, c.alt_alpha, c.alt_roll),
-        ])
+        let (first, second) = ((c.alpha, c.roll), (c.alt_alpha, c.alt_roll));
+        // The interval's second is the branch nearer its roll (the two can swap order in H).
+        let off = |r: f64| libm::fabs(libm::remainder(r - alt_roll, core::f64::consts::TAU));
+        let (a, b) = if off(second.1) <= off(first.1) {
+            (first, second)
+        } else {
+            (second, first)
+        };
+        Ok([(1.0 - w, a.0, a.1), (w, b.0, b.1)])
     }
 
-    fn solution_at(&self, time_s: f64) -> Result<ghv_core::ocp::ControlSolution, PlanError> {
+    /// The interval of the solution's grid that `time_s` lies in.
+    fn interval(&self, time_s: f64) -> Result<usize, PlanError> {
         ghv_core::Error::finite("control law time", time_s)?;
         let tau = (time_s / self.tf_s).clamp(0.0, 1.0);
         let m = self.nodes.len() - 1;
-        let k = self.tau.partition_point(|&t| t <= tau).clamp(1, m) - 1;
+        Ok(self.tau.partition_point(|&t| t <= tau).clamp(1, m) - 1)
+    }
+
+    fn solution_at(&self, time_s: f64) -> Result<ghv_core::ocp::ControlSolution, PlanError> {
+        self.solution_with(time_s, self.settings.mix_eps)
+    }
+
+    /// The maximizer of H at `time_s` with the switches relaxed by `mix_eps`.
+    fn solution_with(
+        &self,
+        time_s: f64,
+        mix_eps: f64,
+    ) -> Result<ghv_core::ocp::ControlSolution, PlanError> {
+        let k = self.interval(time_s)?;
+        let tau = (time_s / self.tf_s).clamp(0.0, 1.0);
         let h = self.tau[k + 1] - self.tau[k];
         let u = (tau - self.tau[k]) / h;
         let (u2, u3) = (u * u, u * u * u);
@@ -78,13 +113,12 @@ impl ControlLaw {
             self.roll[k + 1]
         };
         let models = self.set.models();
+        let settings = OcpSettings {
+            mix_eps,
+            ..self.settings
+        };
         Ok(optimal_control(
-            &models,
-            &self.env,
-            &self.settings,
-            &x,
-            &p,
-            hint,
+            &models, &self.env, &settings, &x, &p, hint,
         )?)
     }
 
@@ -132,6 +166,19 @@ impl Planner {
             rates.push(optimal_rhs(&a, y, *r)?.0);
         }
         let tau = (0..=m).map(|k| sol.grid.node_time(k, m)).collect();
+        // The midpoint scheme's controls (Eq. (6.11): at the mean of the interval's nodes).
+        let mut interval_mix = vec![(0.0, 0.0); m];
+        if settings.mix_eps > 0.0 {
+            for (k, mix) in interval_mix.iter_mut().enumerate() {
+                let y: [f64; NY] =
+                    core::array::from_fn(|i| 0.5 * (sol.nodes[k][i] + sol.nodes[k + 1][i]));
+                let (x, p) = split(&y);
+                let c = optimal_control(&models, &env, &settings, &x, &p, roll[k])?;
+                if c.mix > 0.0 {
+                    *mix = (c.mix, c.alt_roll);
+                }
+            }
+        }
         Ok(ControlLaw {
             set,
             env,
@@ -140,6 +187,7 @@ impl Planner {
             nodes: sol.nodes.clone(),
             rates,
             roll,
+            interval_mix,
             tf_s: sol.final_time_s,
         })
     }

@@ -1663,7 +1663,16 @@ impl Planner {
         }
         .with_log(|link: ColdStage, s: f64, r: &BvpReport| {
             if verbose {
-                eprintln!("  {link:>20} s = {s:.5}: {}", solve_line(r));
+                match link {
+                    ColdStage::FromAtlas(k) => {
+                        eprintln!(
+                            "  {:>20} s = {s:.5}: {}",
+                            format!("{link} {k}"),
+                            solve_line(r)
+                        )
+                    }
+                    _ => eprintln!("  {link:>20} s = {s:.5}: {}", solve_line(r)),
+                }
             }
             // The furthest any path got: what a failure reports.
             if r.converged() && s > furthest.get().1 {
