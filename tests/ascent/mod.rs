@@ -881,10 +881,17 @@ fn e_grid_convergence_second_order() {
 // f. Optimality against re-targeted perturbations.
 // ---------------------------------------------------------------------------------------------
 
+/// Distance from an alpha bound (deg) within which [`retarget`]'s alpha offsets fade to zero.
+pub(crate) const OFFSET_FADE_DEG: f64 = 1.0;
+
 /// Re-targets a control family to the four terminal conditions by Newton's method with
 /// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
 /// alpha slope over tau, roll offset) (rad), alpha clamped to the scenario's bounds (the model's
-/// range where unset). Returns the converged terminal state and z.
+/// range where unset). The alpha offsets fade within [`OFFSET_FADE_DEG`] of a bound, so they
+/// leave a bound arc on its bound and the family stays smooth in z (clamped, an offset is
+/// absorbed on the arc up to a point that moves with z: a kink the finite differences
+/// straddle). The bump itself is not faded: it may move a bound arc inwards. Returns the
+/// converged terminal state and z.
 pub(crate) fn retarget(
     rp: &Replay,
     sc: &Scenario,
@@ -898,13 +905,17 @@ pub(crate) fn retarget(
     let (amin, amax) = ghv_guidance::config::alpha_envelope_deg();
     let lo = sc.constraints.alpha_min_deg.unwrap_or(amin) / DEG;
     let hi = sc.constraints.alpha_max_deg.unwrap_or(amax) / DEG;
+    let fade = OFFSET_FADE_DEG / DEG;
     // The offsets and the bump move both controls of a relaxed solution alike.
     let ctl = |z: &[f64; 4]| {
         let z = *z;
         move |tau: f64| {
-            let da = z[1] + z[2] * tau + bump(tau);
-            rp.base_control(tau, Interp::Cubic)
-                .map(|(w, a, r)| (w, (a + da).clamp(lo, hi), r + z[3]))
+            let offset = z[1] + z[2] * tau;
+            rp.base_control(tau, Interp::Cubic).map(|(w, a, r)| {
+                let room = ((a - lo).min(hi - a) / fade).clamp(0.0, 1.0);
+                let alpha = (a + bump(tau)).clamp(lo, hi) + room * offset;
+                (w, alpha.clamp(lo, hi), r + z[3])
+            })
         }
     };
     // Residual in comparable units: ft, ft/s, and 1e-4 deg for the angles.
@@ -969,6 +980,32 @@ pub(crate) fn retarget(
     Err(format!("re-targeting did not converge, z = {z:?}"))
 }
 
+/// [`retarget`] of `bump` from the re-targeted optimum `zb`; where Newton fails from there, by
+/// continuation in the bump's amplitude (quarter steps, each from the last), the failure of
+/// the direct try logged with `what`.
+pub(crate) fn retarget_bump(
+    rp: &Replay,
+    sc: &Scenario,
+    bump: &dyn Fn(f64) -> f64,
+    zb: [f64; 4],
+    what: &str,
+) -> Result<(Terminal, [f64; 4], usize), String> {
+    retarget(rp, sc, bump, zb).or_else(|e| {
+        eprintln!("[f] {what}: direct re-targeting failed ({e}); continuing in the amplitude");
+        let mut z = zb;
+        let mut last = Err(String::from("no step"));
+        for frac in [0.25, 0.5, 0.75, 1.0] {
+            let b = |tau: f64| frac * bump(tau);
+            last = retarget(rp, sc, &b, z);
+            match &last {
+                Ok((_, zz, _)) => z = *zz,
+                Err(_) => break,
+            }
+        }
+        last
+    })
+}
+
 /// f. The solution beats nearby feasible alternatives: smooth bumps of +/-0.3 deg on the alpha
 /// history over windows of the flight, each re-targeted to the exact terminal conditions (tf,
 /// alpha offset and slope, roll offset by Newton on the RK4 integrator), end lighter than the
@@ -1018,24 +1055,7 @@ fn f_optimality_against_retargeted_perturbations() {
                     }
                 };
                 let what = format!("bump {:+.1} deg on tau [{t0}, {t1}]", sign * amp_deg);
-                // From the re-targeted optimum; if Newton fails from there, by continuation in
-                // the bump amplitude (quarter steps).
-                let result = retarget(&rp, &sc, &bump, zb).or_else(|e| {
-                    eprintln!(
-                        "[f] {what}: direct re-targeting failed ({e}); continuing in the amplitude"
-                    );
-                    let mut z = zb;
-                    let mut last = Err(String::from("no step"));
-                    for frac in [0.25, 0.5, 0.75, 1.0] {
-                        let b = |tau: f64| frac * bump(tau);
-                        last = retarget(&rp, &sc, &b, z);
-                        match &last {
-                            Ok((_, zz, _)) => z = *zz,
-                            Err(_) => break,
-                        }
-                    }
-                    last
-                });
+                let result = retarget_bump(&rp, &sc, &bump, zb, &what);
                 match result {
                     Ok((t, z, it)) => {
                         let dw = t.weight_lb - base.weight_lb;

@@ -11,7 +11,7 @@
 //! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`
 //! (`GHV_ENVELOPE_DRAWS=6,16` for those draws only).
 
-use crate::ascent::{retarget, terminal_errors, Replay};
+use crate::ascent::{retarget, retarget_bump, terminal_errors, Replay};
 use crate::common::assert_targets_met;
 use ghv_guidance::atlas::{envelope_scenarios, rederive_atlas, ATLAS_BUILD_SEED};
 use ghv_guidance::{Planner, Scenario, Solution};
@@ -178,7 +178,7 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
                 sign * amp * x.sin().powi(2)
             }
         };
-        match retarget(&rp, sc, &bump, zb) {
+        match retarget_bump(&rp, sc, &bump, zb, &format!("{name}: bump {sign:+}")) {
             Ok((t, _, _)) if t.weight_lb >= base.weight_lb => bad.push(format!(
                 "{name}: bump {sign:+} ends at {:.4} lb >= optimum {:.4} lb",
                 t.weight_lb, base.weight_lb
