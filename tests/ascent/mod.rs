@@ -86,9 +86,9 @@ pub(crate) struct Replay {
     taus: Vec<f64>,
     /// RK4 steps (fixed, so the terminal state is smooth in tf).
     steps: usize,
-    /// A relaxed solution's control law sampled at the RK4 stages' scaled times
-    /// `j / (2 steps)` ([`Replay::with_relaxed_law`]); `None`: the node controls.
-    relaxed: Option<Vec<[(f64, f64, f64); 2]>>,
+    /// The solution's control law sampled at the RK4 stages' scaled times `j / (2 steps)`
+    /// ([`Replay::with_law`]); `None`: the node controls.
+    law: Option<Vec<[(f64, f64, f64); 2]>>,
 }
 
 impl Replay {
@@ -129,18 +129,20 @@ impl Replay {
             roll,
             taus,
             steps: (tf_s / step_s).ceil() as usize,
-            relaxed: None,
+            law: None,
         }
     }
 
-    /// The replay of a solution with relaxed switches: its base control is `law`'s relaxed
-    /// (chattering) control, sampled once at every RK4 stage (the stages' scaled times do not
-    /// move with tf: the step count is fixed), not the node controls, which keep only the
-    /// maximizer at each node.
-    pub(crate) fn with_relaxed_law(mut self, law: &ghv_guidance::control_law::ControlLaw) -> Self {
+    /// The replay of a solution flying its control law (`Planner::control_law`; relaxed where
+    /// the solve kept relaxed switches) as its base control instead of the node controls,
+    /// sampled once at every RK4 stage (the stages' scaled times do not move with tf: the step
+    /// count is fixed). The node controls keep only the maximizer at each node, and their
+    /// interpolation adds its own error: the family re-targeted around them has its own
+    /// optimum, off the solution's.
+    pub(crate) fn with_law(mut self, law: &ghv_guidance::control_law::ControlLaw) -> Self {
         let n = 2 * self.steps;
         let t_f = law.final_time_s();
-        self.relaxed = Some(
+        self.law = Some(
             (0..=n)
                 .map(|j| {
                     law.relaxed_at(j as f64 / n as f64 * t_f)
@@ -151,10 +153,10 @@ impl Replay {
         self
     }
 
-    /// The unperturbed control at `tau`: the relaxed law's sample at that RK4 stage, else the
-    /// node controls interpolated (`how`) with weight 1.
+    /// The unperturbed control at `tau`: the law's sample at that RK4 stage, else the node
+    /// controls interpolated (`how`) with weight 1.
     pub(crate) fn base_control(&self, tau: f64, how: Interp) -> [(f64, f64, f64); 2] {
-        match &self.relaxed {
+        match &self.law {
             Some(table) => {
                 let n = table.len() - 1;
                 table[((tau * n as f64).round().max(0.0) as usize).min(n)]
@@ -884,20 +886,32 @@ fn e_grid_convergence_second_order() {
 /// Distance from an alpha bound (deg) within which [`retarget`]'s alpha offsets fade to zero.
 pub(crate) const OFFSET_FADE_DEG: f64 = 1.0;
 
-/// Re-targets a control family to the four terminal conditions by Newton's method with
-/// finite-difference Jacobians on the RK4 integrator: unknowns z = (tf s, alpha offset,
-/// alpha slope over tau, roll offset) (rad), alpha clamped to the scenario's bounds (the model's
-/// range where unset). The alpha offsets fade within [`OFFSET_FADE_DEG`] of a bound, so they
-/// leave a bound arc on its bound and the family stays smooth in z (clamped, an offset is
-/// absorbed on the arc up to a point that moves with z: a kink the finite differences
-/// straddle). The bump itself is not faded: it may move a bound arc inwards. Returns the
-/// converged terminal state and z.
+/// Unknowns of [`retarget`]'s family: tf (s), alpha offset, slope over tau, roll offset,
+/// alpha curvature (tau^2), roll slope (rad).
+pub(crate) type Z = [f64; 6];
+
+/// The family's member without offsets, flown for `tf_s`.
+pub(crate) fn z_start(tf_s: f64) -> Z {
+    [tf_s, 0.0, 0.0, 0.0, 0.0, 0.0]
+}
+
+/// Re-targets a control family to the four terminal conditions by Gauss-Newton with
+/// finite-difference Jacobians on the RK4 integrator: unknowns z ([`Z`]: tf, alpha offset
+/// `z1 + z2 tau + z4 tau^2`, roll offset `z3 + z5 tau`), each step the least-norm solution in
+/// scaled unknowns (1 s, 1e-3 rad). Six unknowns for four conditions: on the high-alpha flights
+/// to low targets (envelope draws 9, 17, 37) tf and an affine alpha offset are nearly
+/// collinear (the four-unknown Jacobian's condition ~6e3), and their square Newton steps
+/// zig-zag. Alpha clamped to the scenario's bounds (the model's range where unset). The alpha
+/// offsets fade within [`OFFSET_FADE_DEG`] of a bound, so they leave a bound arc on its bound
+/// and the family stays smooth in z (clamped, an offset is absorbed on the arc up to a point
+/// that moves with z: a kink the finite differences straddle). The bump itself is not faded:
+/// it may move a bound arc inwards. Returns the converged terminal state and z.
 pub(crate) fn retarget(
     rp: &Replay,
     sc: &Scenario,
     bump: &dyn Fn(f64) -> f64,
-    z0: [f64; 4],
-) -> Result<(Terminal, [f64; 4], usize), String> {
+    z0: Z,
+) -> Result<(Terminal, Z, usize), String> {
     // The perturbed and re-targeted alpha stays within the scenario's bounds (clamped): the
     // comparison is among feasible controls (an offset would otherwise lift a bound arc above
     // its bound and gain weight no feasible control can).
@@ -907,47 +921,58 @@ pub(crate) fn retarget(
     let hi = sc.constraints.alpha_max_deg.unwrap_or(amax) / DEG;
     let fade = OFFSET_FADE_DEG / DEG;
     // The offsets and the bump move both controls of a relaxed solution alike.
-    let ctl = |z: &[f64; 4]| {
+    let ctl = |z: &Z| {
         let z = *z;
         move |tau: f64| {
-            let offset = z[1] + z[2] * tau;
+            let offset = z[1] + z[2] * tau + z[4] * tau * tau;
+            let roll = z[3] + z[5] * tau;
             rp.base_control(tau, Interp::Cubic).map(|(w, a, r)| {
                 let room = ((a - lo).min(hi - a) / fade).clamp(0.0, 1.0);
                 let alpha = (a + bump(tau)).clamp(lo, hi) + room * offset;
-                (w, alpha.clamp(lo, hi), r + z[3])
+                (w, alpha.clamp(lo, hi), r + roll)
             })
         }
     };
     // Residual in comparable units: ft, ft/s, and 1e-4 deg for the angles.
-    let resid = |z: &[f64; 4]| -> Result<([f64; 4], Terminal), String> {
+    let resid = |z: &Z| -> Result<([f64; 4], Terminal), String> {
         let t = rp.fly_relaxed(z[0], &ctl(z)).map_err(|e| e.to_string())?;
         let e = terminal_errors(sc, &t);
         Ok(([e[0], e[1], e[2] * 1e4, e[3] * 1e4], t))
     };
     let norm = |g: &[f64; 4]| g.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mut z = z0;
-    let steps = [0.02, 1e-5, 1e-5, 1e-5];
+    let steps = [0.02, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5];
+    let scale = [1.0, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3];
     let (mut g, mut t) = resid(&z)?;
     for it in 0..20 {
         let e = terminal_errors(sc, &t);
         if e[0].abs() < 0.01 && e[1].abs() < 1e-4 && e[2].abs() < 1e-7 && e[3].abs() < 1e-7 {
             return Ok((t, z, it));
         }
-        let mut j = nalgebra::Matrix4::<f64>::zeros();
-        for c in 0..4 {
+        // The Jacobian in scaled unknowns.
+        let mut j = nalgebra::SMatrix::<f64, 4, 6>::zeros();
+        for c in 0..6 {
             let mut zp = z;
             zp[c] += steps[c];
             let (gp, _) = resid(&zp)?;
             for r in 0..4 {
-                j[(r, c)] = (gp[r] - g[r]) / steps[c];
+                j[(r, c)] = (gp[r] - g[r]) / steps[c] * scale[c];
             }
         }
         let rhs = nalgebra::Vector4::new(g[0], g[1], g[2], g[3]);
-        let mut dz = j.lu().solve(&rhs).ok_or("singular re-targeting Jacobian")?;
-        // Trust region: at most 2 s of tf and 0.1 deg of alpha offset/slope or roll per step.
-        let caps = [2.0, 0.1 / DEG, 0.1 / DEG, 0.1 / DEG];
-        let over = (0..4).map(|c| dz[c].abs() / caps[c]).fold(1.0f64, f64::max);
-        dz /= over;
+        // Least-norm step: J^T (J J^T)^-1 g.
+        let y = (j * j.transpose())
+            .lu()
+            .solve(&rhs)
+            .ok_or("singular re-targeting Jacobian")?;
+        let ds = j.transpose() * y;
+        let mut dz: [f64; 6] = core::array::from_fn(|c| ds[c] * scale[c]);
+        // Trust region: at most 2 s of tf and 0.1 deg of each alpha or roll term per step.
+        let caps = [2.0, 0.1 / DEG, 0.1 / DEG, 0.1 / DEG, 0.1 / DEG, 0.1 / DEG];
+        let over = (0..6).map(|c| dz[c].abs() / caps[c]).fold(1.0f64, f64::max);
+        for d in &mut dz {
+            *d /= over;
+        }
         if std::env::var_os("GHV_TEST_TRACE").is_some() {
             eprintln!(
                 "[f trace] it {it}: z {z:?} residual {g:?} step scale {:.3}",
@@ -958,7 +983,7 @@ pub(crate) fn retarget(
         let mut lambda = 1.0;
         loop {
             let mut zt = z;
-            for c in 0..4 {
+            for c in 0..6 {
                 zt[c] -= lambda * dz[c];
             }
             if let Ok((gt, tt)) = resid(&zt) {
@@ -987,9 +1012,9 @@ pub(crate) fn retarget_bump(
     rp: &Replay,
     sc: &Scenario,
     bump: &dyn Fn(f64) -> f64,
-    zb: [f64; 4],
+    zb: Z,
     what: &str,
-) -> Result<(Terminal, [f64; 4], usize), String> {
+) -> Result<(Terminal, Z, usize), String> {
     retarget(rp, sc, bump, zb).or_else(|e| {
         eprintln!("[f] {what}: direct re-targeting failed ({e}); continuing in the amplitude");
         let mut z = zb;
@@ -1018,7 +1043,7 @@ fn f_optimality_against_retargeted_perturbations() {
     let rp = Replay::new(s, 0.01);
     let none = |_: f64| 0.0;
     let (base, zb, itb) =
-        retarget(&rp, &sc, &none, [rp.tf_s, 0.0, 0.0, 0.0]).expect("re-target the optimum");
+        retarget(&rp, &sc, &none, z_start(rp.tf_s)).expect("re-target the optimum");
     eprintln!(
         "[f] optimum re-targeted in {itb} its: W {:.3} lb (solver {:.3}), tf {:.3} s, \
          alpha offset {:.2e} deg, slope {:.2e} deg, roll offset {:.2e} deg",

@@ -1,17 +1,13 @@
 //! The cold-start envelope (issue 11): seeded random scenarios over the issue's ranges, each
 //! cold-solved from the scenario alone and checked as an optimum, and the shipped atlas
-//! re-derived from its parents. Both are `#[ignore]`d (minutes in release); `.ci/run` runs the
-//! re-derivation, and skips `gap_envelope_cold_start`, named `gap_` because it fails while the
-//! gap lasts (since session 14 every one of its 40 draws converges, but the optimality checks
-//! do not all pass: since session 20, on the deferred-corrected solutions, the RK4 re-flight
-//! meets the tolerances on all 40 (a relaxed solution flown with each interval's blend weight
-//! held, as solved), 2 re-targeted bumps end 0.04-0.37 lb heavier, and the bumps'
-//! re-targeting does not converge on 6 (9, 17, 24, 37; one bump of each of 11 and 15, which
-//! keep relaxed switches)): run it with
-//! `cargo test --release --test integration gap_envelope -- --ignored --nocapture`
+//! re-derived from its parents. Both are `#[ignore]`d and run by `.ci/run`. The envelope test
+//! was `gap_envelope_cold_start` (not run by CI) until session 20, when its optimality checks
+//! passed on all 40 draws: a relaxed solution re-flown with each interval's blend weight held
+//! (as solved), the bumps re-targeted on the control law by a six-unknown family. Run it with
+//! `cargo test --release --test integration envelope_draws_cold_start -- --ignored --nocapture`
 //! (`GHV_ENVELOPE_DRAWS=6,16` for those draws only).
 
-use crate::ascent::{retarget, retarget_bump, terminal_errors, Replay};
+use crate::ascent::{retarget, retarget_bump, terminal_errors, z_start, Replay};
 use crate::common::assert_targets_met;
 use ghv_guidance::atlas::{envelope_scenarios, rederive_atlas, ATLAS_BUILD_SEED};
 use ghv_guidance::{Planner, Scenario, Solution};
@@ -115,9 +111,10 @@ fn relaxed_switches_of_draw_11_refly_as_solved() {
 /// controls within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg, the controls at any time the maximizer
 /// of H at the cubic-Hermite states and costates (`Planner::control_law`: the deferred-corrected
 /// nodes are fourth-order accurate, and an interpolation of the node controls would add its
-/// own error, ~1,000 ft on the steep pull-ups when linear); the re-targeted controls with a bump of
-/// +/-0.1 deg on tau in [0.15, 0.45] end no heavier than the re-targeted unperturbed ones (as
-/// `f_optimality_against_retargeted_perturbations`, on 50 ms RK4 steps). The failures.
+/// own error, ~1,000 ft on the steep pull-ups when linear); the control law with a bump of
+/// +/-0.1 deg on tau in [0.15, 0.45], re-targeted ([`retarget_bump`]), ends lighter than the
+/// re-targeted unperturbed law (as `f_optimality_against_retargeted_perturbations`, on 50 ms
+/// RK4 steps). The failures.
 fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
     let name = sc.name.clone().unwrap_or_default();
     let mut bad = Vec::new();
@@ -139,29 +136,27 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
     if !s.corrected {
         bad.push(format!("{name}: not deferred-corrected: {}", s.start));
     }
+    let mut reflight = None;
     match reflight_miss(sc, s) {
         Ok(e) if (0..4).any(|i| e[i].abs() > REFLIGHT_TOL[i]) => {
             bad.push(format!("{name}: RK4 re-flight misses the target by {e:?}"))
         }
-        Ok(_) => {}
+        Ok(e) => reflight = Some(e),
         Err(e) => {
             bad.push(format!("{name}: {e}"));
             return bad;
         }
     }
-    let mut rp = Replay::new(s, 0.05);
-    if s.mix_eps > 0.0 {
-        // Relaxed switches: re-targeted as they are flown, the relaxed control law.
-        match Planner::new().control_law(sc, s) {
-            Ok(law) => rp = rp.with_relaxed_law(&law),
-            Err(e) => {
-                bad.push(format!("{name}: no control law: {e}"));
-                return bad;
-            }
+    // Re-targeted as it is re-flown: the control law.
+    let rp = match Planner::new().control_law(sc, s) {
+        Ok(law) => Replay::new(s, 0.05).with_law(&law),
+        Err(e) => {
+            bad.push(format!("{name}: no control law: {e}"));
+            return bad;
         }
-    }
+    };
     let none = |_: f64| 0.0;
-    let (base, zb) = match retarget(&rp, sc, &none, [rp.tf_s, 0.0, 0.0, 0.0]) {
+    let (base, zb) = match retarget(&rp, sc, &none, z_start(rp.tf_s)) {
         Ok((t, z, _)) => (t, z),
         Err(e) => {
             bad.push(format!("{name}: the optimum does not re-target: {e}"));
@@ -169,6 +164,7 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
         }
     };
     let (t0, t1, amp) = (0.15, 0.45, 0.1f64.to_radians());
+    let mut dw = Vec::new();
     for sign in [1.0, -1.0] {
         let bump = move |tau: f64| {
             if tau <= t0 || tau >= t1 {
@@ -183,10 +179,22 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
                 "{name}: bump {sign:+} ends at {:.4} lb >= optimum {:.4} lb",
                 t.weight_lb, base.weight_lb
             )),
-            Ok(_) => {}
+            Ok((t, _, _)) => dw.push(format!("{:+.3}", t.weight_lb - base.weight_lb)),
             Err(e) => bad.push(format!("{name}: bump {sign:+} does not re-target: {e}")),
         }
     }
+    let e = reflight.map_or(String::new(), |e| {
+        format!(
+            "{:+.0} ft {:+.2} ft/s {:+.4} deg {:+.4} deg",
+            e[0], e[1], e[2], e[3]
+        )
+    });
+    eprintln!(
+        "{name}: re-flight {e}; re-targeted {:.3} lb (solver {:.3}), bumps +/- end {} lb",
+        base.weight_lb,
+        s.final_weight_lb,
+        dw.join(" / ")
+    );
     bad
 }
 
@@ -195,8 +203,8 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
 /// start and are an optimum ([`check_optimum`]). Prints each solve (entry used, Newton
 /// iterations, wall time) and the distributions.
 #[test]
-#[ignore = "known gap, not run by CI: 40 cold solves and their optimality checks (~20 min)"]
-fn gap_envelope_cold_start() {
+#[ignore = "40 cold solves and their optimality checks (~20 s in release)"]
+fn envelope_draws_cold_start_to_optima() {
     assert_ne!(ENVELOPE_SEED, ATLAS_BUILD_SEED);
     let mut scenarios = envelope_scenarios(ENVELOPE_SEED, ENVELOPE_DRAWS);
     // The solutions checked are the fourth-order ones (`solver.deferred_correction`).
