@@ -145,7 +145,7 @@ impl Replay {
         self.law = Some(
             (0..=n)
                 .map(|j| {
-                    law.relaxed_at(j as f64 / n as f64 * t_f)
+                    law.as_solved_at(j as f64 / n as f64 * t_f)
                         .expect("control law")
                 })
                 .collect(),
@@ -183,7 +183,7 @@ impl Replay {
 
     /// [`Replay::fly`] with a relaxed control `ctl(tau) -> [(1 - w, alpha, roll), (w, alpha2,
     /// roll2)]`: the state rates are the convex combination of the two controls' (a chattering
-    /// control, as a solution with relaxed switches is solved: `ControlLaw::relaxed_at`).
+    /// control, as a solution with relaxed switches is solved: `ControlLaw::as_solved_at`).
     pub(crate) fn fly_relaxed(
         &self,
         tf_s: f64,

@@ -5,7 +5,7 @@
 //! passed on all 40 draws: a relaxed solution re-flown with each interval's blend weight held
 //! (as solved), the bumps re-targeted on the control law by a six-unknown family. Run it with
 //! `cargo test --release --test integration envelope_draws_cold_start -- --ignored --nocapture`
-//! (`GHV_ENVELOPE_DRAWS=6,16` for those draws only).
+//! (`GHV_ENVELOPE_DRAWS=6,16` for those draws only, `GHV_ENVELOPE_SEED=7` for another seed's).
 
 use crate::ascent::{retarget, retarget_bump, terminal_errors, z_start, Replay};
 use crate::common::assert_targets_met;
@@ -29,18 +29,17 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 /// The terminal conditions' tolerances (ft, ft/s, deg, deg) of the RK4 re-flight.
 const REFLIGHT_TOL: [f64; 4] = [100.0, 5.0, 0.05, 0.01];
 
-/// The terminal errors of the RK4 re-flight (10 ms) of the solution's control law (the
-/// maximizer of H at the cubic-Hermite states and costates: `Planner::control_law`).
+/// The terminal errors of the RK4 re-flight (10 ms) of the solution's control law as solved
+/// (`ControlLaw::as_solved_at`: on each interval the maximizer of H at the cubic-Hermite states
+/// and costates on the branch, and with the blend, that the solve chose there).
 fn reflight_miss(sc: &Scenario, s: &Solution) -> Result<[f64; 4], String> {
     let rp = Replay::new(s, 0.01);
     let law = Planner::new()
         .control_law(sc, s)
         .map_err(|e| format!("no control law: {e}"))?;
     let t_f = law.final_time_s();
-    // A solution with relaxed switches flies its relaxed (chattering) control where they are
-    // relaxed, as it was solved; elsewhere the maximizer of H alone.
     rp.fly_relaxed(rp.tf_s, &|tau| {
-        law.relaxed_at(tau * t_f).expect("control law")
+        law.as_solved_at(tau * t_f).expect("control law")
     })
     .map(|t| terminal_errors(sc, &t))
     .map_err(|e| format!("RK4 re-flight failed: {e}"))
@@ -85,7 +84,7 @@ fn reversal_grid_resolves_the_roll_reversals_of_draw_6() {
 /// Envelope draw 11 keeps relaxed switches (a push-over of about one interval at 4 s, alpha at
 /// its lower end with the roll flipped, blended at 4 midpoints): its relaxed control law,
 /// each interval's blend weight held over it as the midpoint scheme solves it
-/// (`ControlLaw::relaxed_at`), re-flies by RK4 within the terminal tolerances. Weighted at
+/// (`ControlLaw::as_solved_at`), re-flies by RK4 within the terminal tolerances. Weighted at
 /// each time by its own H gap instead, the re-flight missed by 5,000 ft (session 19).
 #[test]
 #[ignore = "a cold solve that spends the budget and an RK4 re-flight (~2 s in release)"]
@@ -206,7 +205,12 @@ fn check_optimum(sc: &Scenario, s: &Solution) -> Vec<String> {
 #[ignore = "40 cold solves and their optimality checks (~20 s in release)"]
 fn envelope_draws_cold_start_to_optima() {
     assert_ne!(ENVELOPE_SEED, ATLAS_BUILD_SEED);
-    let mut scenarios = envelope_scenarios(ENVELOPE_SEED, ENVELOPE_DRAWS);
+    // GHV_ENVELOPE_SEED=7: another seed's draws (to study them; the test's is its own).
+    let seed = std::env::var("GHV_ENVELOPE_SEED")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(ENVELOPE_SEED);
+    let mut scenarios = envelope_scenarios(seed, ENVELOPE_DRAWS);
     // The solutions checked are the fourth-order ones (`solver.deferred_correction`).
     for sc in &mut scenarios {
         sc.solver.deferred_correction = Some(true);

@@ -17,6 +17,15 @@ use ghv_core::dynamics::Environment;
 use ghv_core::ocp::{optimal_control, optimal_rhs, split, OcpSettings, NY};
 use ghv_core::units::Scales;
 
+/// The control of one interval as the midpoint scheme solved it (at the mean of its nodes).
+#[derive(Clone, Copy, Debug)]
+struct Midpoint {
+    /// The maximizer of H (alpha, roll; rad).
+    first: (f64, f64),
+    /// The weight of the second maximizer where the switch is relaxed (0: none).
+    weight: f64,
+}
+
 /// The control law of one solution ([`Planner::control_law`]).
 pub struct ControlLaw {
     set: ModelSet,
@@ -29,9 +38,8 @@ pub struct ControlLaw {
     rates: Vec<[f64; NY]>,
     /// Node roll (rad), the search's hint.
     roll: Vec<f64>,
-    /// Per interval: the solve's weight of the second maximizer at its mean state (0: not
-    /// relaxed) and that maximizer's roll (rad).
-    interval_mix: Vec<(f64, f64)>,
+    /// Per interval, the solve's control at its mean state (Eq. (6.11)).
+    midpoints: Vec<Midpoint>,
     /// Final time (s).
     tf_s: f64,
 }
@@ -44,37 +52,45 @@ impl ControlLaw {
         Ok((c.alpha, c.roll))
     }
 
-    /// The relaxed control at `time_s` of a solution that keeps relaxed switches
-    /// ([`Solution::mix_eps`] > 0): two maximizers of H with their weights,
-    /// `[(1 - w, alpha, roll), (w, alpha2, roll2)]`; the rates it flies are their convex
-    /// combination (a chattering control; `ghv_core::ocp` `rhs_relaxed`, the solve's own
-    /// dynamics). `w` is the solve's own weight of the time's interval, held over it: the
-    /// midpoint scheme blends the two at the interval's mean state (Eq. (6.11)), so `w` is the
-    /// fraction of the interval flown on the second; weighting each time by its own H gap
-    /// instead flies a different duration wherever the gap crosses zero within an interval
-    /// (envelope draw 11: a one-interval push-over at 4 s, re-flown 5,000 ft low). Where the
-    /// interval's switch is not relaxed, `w` is 0 and the second is the first.
-    pub fn relaxed_at(&self, time_s: f64) -> Result<[(f64, f64, f64); 2], PlanError> {
+    /// The control at `time_s` as the solve flew it: on each interval the maximizer of H on
+    /// the branch the midpoint scheme chose there (Eq. (6.11): the control at the mean of the
+    /// interval's nodes), blended with the second maximizer where the solve kept the switch
+    /// relaxed ([`Solution::mix_eps`] > 0), `[(1 - w, alpha, roll), (w, alpha2, roll2)]` (the
+    /// rates flown are their convex combination, a chattering control; `ghv_core::ocp`
+    /// `rhs_relaxed`). `w` is the solve's weight of the interval, held over it (0 where the
+    /// interval's switch is exact, the second then the first).
+    ///
+    /// Why not [`ControlLaw::at`], the maximizer at each time: where two maxima of H swap
+    /// inside an interval, the solve flies the midpoint's branch over the whole interval (or
+    /// the fraction `w` of it on the second), and the maximizer switches at the time of the tie
+    /// instead, a different control. Envelope draw 11 of the test's seed (a push-over of about
+    /// one interval at 4 s, relaxed at 4 midpoints) re-flies 5,000 ft low by the maximizer's
+    /// weight at each time; draw 20 of seed 23 (alpha from 21 to -3 deg with the roll flipped at
+    /// 1.75 s, inside an interval whose midpoint is still on the first branch) 28,800 ft high.
+    pub fn as_solved_at(&self, time_s: f64) -> Result<[(f64, f64, f64); 2], PlanError> {
         let k = self.interval(time_s)?;
-        let (w, alt_roll) = self.interval_mix[k];
-        if !(w > 0.0) {
-            let c = self.solution_at(time_s)?;
-            return Ok([(1.0, c.alpha, c.roll), (0.0, c.alpha, c.roll)]);
-        }
-        // Both maximizers at this time (any gap blends: the weight is the interval's).
+        let mid = self.midpoints[k];
+        // Both maximizers at this time (the blend weight is the interval's, not this gap's).
         let c = self.solution_with(time_s, f64::MAX)?;
-        if !(c.mix > 0.0) {
-            return Ok([(1.0, c.alpha, c.roll), (0.0, c.alpha, c.roll)]);
-        }
-        let (first, second) = ((c.alpha, c.roll), (c.alt_alpha, c.alt_roll));
-        // The interval's second is the branch nearer its roll (the two can swap order in H).
-        let off = |r: f64| libm::fabs(libm::remainder(r - alt_roll, core::f64::consts::TAU));
-        let (a, b) = if off(second.1) <= off(first.1) {
-            (first, second)
+        let here = if c.mix > 0.0 {
+            [(c.alpha, c.roll), (c.alt_alpha, c.alt_roll)]
         } else {
-            (second, first)
+            [(c.alpha, c.roll); 2]
         };
-        Ok([(1.0 - w, a.0, a.1), (w, b.0, b.1)])
+        let off = |u: (f64, f64), v: (f64, f64)| {
+            libm::fabs(u.0 - v.0) + libm::fabs(libm::remainder(u.1 - v.1, core::f64::consts::TAU))
+        };
+        // The midpoint's first branch is the nearer of the two here; the other is its second.
+        let (first, second) = if off(here[0], mid.first) <= off(here[1], mid.first) {
+            (here[0], here[1])
+        } else {
+            (here[1], here[0])
+        };
+        let w = mid.weight;
+        if !(w > 0.0) {
+            return Ok([(1.0, first.0, first.1), (0.0, first.0, first.1)]);
+        }
+        Ok([(1.0 - w, first.0, first.1), (w, second.0, second.1)])
     }
 
     /// The interval of the solution's grid that `time_s` lies in.
@@ -167,17 +183,16 @@ impl Planner {
         }
         let tau = (0..=m).map(|k| sol.grid.node_time(k, m)).collect();
         // The midpoint scheme's controls (Eq. (6.11): at the mean of the interval's nodes).
-        let mut interval_mix = vec![(0.0, 0.0); m];
-        if settings.mix_eps > 0.0 {
-            for (k, mix) in interval_mix.iter_mut().enumerate() {
-                let y: [f64; NY] =
-                    core::array::from_fn(|i| 0.5 * (sol.nodes[k][i] + sol.nodes[k + 1][i]));
-                let (x, p) = split(&y);
-                let c = optimal_control(&models, &env, &settings, &x, &p, roll[k])?;
-                if c.mix > 0.0 {
-                    *mix = (c.mix, c.alt_roll);
-                }
-            }
+        let mut midpoints = Vec::with_capacity(m);
+        for k in 0..m {
+            let y: [f64; NY] =
+                core::array::from_fn(|i| 0.5 * (sol.nodes[k][i] + sol.nodes[k + 1][i]));
+            let (x, p) = split(&y);
+            let c = optimal_control(&models, &env, &settings, &x, &p, roll[k])?;
+            midpoints.push(Midpoint {
+                first: (c.alpha, c.roll),
+                weight: c.mix,
+            });
         }
         Ok(ControlLaw {
             set,
@@ -187,7 +202,7 @@ impl Planner {
             nodes: sol.nodes.clone(),
             rates,
             roll,
-            interval_mix,
+            midpoints,
             tf_s: sol.final_time_s,
         })
     }
