@@ -184,11 +184,10 @@ impl Planner {
         let tau = (0..=m).map(|k| sol.grid.node_time(k, m)).collect();
         // The midpoint scheme's controls (Eq. (6.11): at the mean of the interval's nodes).
         let mut midpoints = Vec::with_capacity(m);
-        for k in 0..m {
-            let y: [f64; NY] =
-                core::array::from_fn(|i| 0.5 * (sol.nodes[k][i] + sol.nodes[k + 1][i]));
+        for (ends, hint) in sol.nodes.windows(2).zip(&roll) {
+            let y: [f64; NY] = core::array::from_fn(|i| 0.5 * (ends[0][i] + ends[1][i]));
             let (x, p) = split(&y);
-            let c = optimal_control(&models, &env, &settings, &x, &p, roll[k])?;
+            let c = optimal_control(&models, &env, &settings, &x, &p, *hint)?;
             midpoints.push(Midpoint {
                 first: (c.alpha, c.roll),
                 weight: c.mix,
