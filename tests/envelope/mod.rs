@@ -105,6 +105,32 @@ fn relaxed_switches_of_draw_11_refly_as_solved() {
     assert!((0..4).all(|i| e[i].abs() <= REFLIGHT_TOL[i]), "{e:?}");
 }
 
+/// Seed 23's draw 31 (latitude 43.6 deg to an 86.2 deg inclination, alpha <= 7.9 deg), at the
+/// edge of the atlas's cover (its nearest entries at scaled distances 1.00-1.47): every straight
+/// path from an entry folds short of it, entry 55's at s = 0.994, and it failed within the cold
+/// budget until a try that stalls near the goal finished one parameter group at a time
+/// (`ColdStartSettings::atlas_staged_reached`). It converges within the budget, meets its
+/// target, and is within 0.05 % of the weight CasADi + IPOPT finds from a straight-line guess
+/// (228,427.7 lb, `benches/peers/envelope_peer.py`, trapezoidal collocation on M = 100).
+#[test]
+#[ignore = "a cold solve that spends most of the budget (~1 s in release)"]
+fn atlas_edge_draw_converges_by_the_staged_finish() {
+    let sc = envelope_scenarios(23, 32).remove(31);
+    let s = Planner::new().solve(&sc, None).expect("seed 23 draw 31");
+    assert_targets_met(&sc, &s);
+    assert!(s.max_alpha_deg <= sc.constraints.alpha_max_deg.unwrap() + 1e-6);
+    let peer = 228_427.7;
+    assert!(
+        s.final_weight_lb >= peer * (1.0 - 5e-4),
+        "{} lb against the peer's {peer}",
+        s.final_weight_lb
+    );
+    eprintln!(
+        "seed 23 draw 31: {:.2} lb, {} iterations; {}",
+        s.final_weight_lb, s.newton_iterations, s.start
+    );
+}
+
 /// The checks of one converged envelope solution (issue 11, Validation): the solver's terminal
 /// conditions ([`assert_targets_met`]) and alpha bound; the RK4 re-flight (10 ms) of its
 /// controls within 100 ft, 5 ft/s, 0.05 deg, 0.01 deg, the controls at any time the maximizer

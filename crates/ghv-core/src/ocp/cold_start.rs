@@ -300,6 +300,13 @@ pub struct ColdStartSettings {
     /// instead of following the current maximum of H from its last good step (which near a
     /// fold repeats the same failed solves).
     pub atlas_local_fallback: bool,
+    /// An atlas try whose straight path stalls at least this far along (0.98; above 1: never)
+    /// finishes from its last solution one parameter group at a time (as the stored seed's
+    /// staged path), once per cold solve, within the try's cap: near the goal the straight
+    /// path's steps can fail where each group's own short path converges in a few iterations
+    /// (envelope seed 23's draw 31: entry 55 stalls at s = 0.994, then its six groups take one
+    /// iteration a step; the draw failed within the budget before, 1 of 480).
+    pub atlas_staged_reached: f64,
     /// Step control of every link.
     pub continuation: ContinuationSettings,
 }
@@ -323,6 +330,7 @@ impl Default for ColdStartSettings {
             atlas_end_tol_residual: 0.0,
             atlas_min_step: 1e-3,
             atlas_local_fallback: false,
+            atlas_staged_reached: 0.98,
             continuation: ContinuationSettings::default(),
         }
     }
@@ -370,6 +378,12 @@ impl ColdStartSettings {
             self.atlas_end_tol_residual,
             0.0,
             1.0,
+        )?;
+        Error::in_range(
+            "cold start atlas_staged_reached",
+            self.atlas_staged_reached,
+            0.0,
+            f64::INFINITY,
         )?;
         // An atlas try's steps start at the continuation's first step.
         Error::in_range(

@@ -2,7 +2,8 @@
 //! goal, with the whole chain of [`cold_start`] as the fallback.
 
 use super::atlas::{
-    continue_from_entry, nearest_entries, AtlasEntry, AtlasMap, ATLAS, ATLAS_WEIGHT_LB,
+    continue_from_entry, nearest_entries, AtlasAttempt, AtlasEntry, AtlasMap, ATLAS,
+    ATLAS_WEIGHT_LB,
 };
 use super::cold_start::{
     cold_start, ColdProblem, ColdStage, ColdStartLink, ColdStartReport, ColdStartSettings,
@@ -215,8 +216,9 @@ where
 /// continued from the nearest entries that are nearer than the stored seed (at most
 /// [`ColdStartSettings::atlas_tries`], each within
 /// [`ColdStartSettings::atlas_newton_iterations`] and the whole budget; all on `pb.m`
-/// intervals first, then the finer grids); the solution mapped back. `Err(iterations)` when
-/// none converged (or the atlas does not apply: 0).
+/// intervals first, then the finer grids; the first that stalls near the goal finishes one
+/// parameter group at a time, [`ColdStartSettings::atlas_staged_reached`]); the solution
+/// mapped back. `Err(iterations)` when none converged (or the atlas does not apply: 0).
 #[allow(clippy::type_complexity)]
 fn solve_from_atlas<const CAP: usize, L>(
     ws: &mut AscentWorkspace<CAP>,
@@ -261,6 +263,7 @@ where
     newton.max_halvings = newton.max_halvings.min(st.atlas_max_halvings);
     let mut spent = [0usize; MAX_ATLAS_TRIES];
     let mut near = [false; MAX_ATLAS_TRIES];
+    let mut staged = false;
     for finer in [false, true] {
         for (j, c) in cand[..tries].iter().enumerate() {
             let Some(k) = c.0 else { break };
@@ -301,7 +304,31 @@ where
             )?;
             iterations += att.newton_iterations;
             spent[j] += att.newton_iterations;
-            near[j] = !att.converged && att.reached >= pb.settings.refine_reached;
+            near[j] = !att.converged && att.reached >= sub.settings.refine_reached;
+            let mut att = att;
+            // Once per solve: a try stalled near the goal finishes one group at a time.
+            if !att.converged && att.reached >= sub.settings.atlas_staged_reached && !staged {
+                staged = true;
+                let cap = sub
+                    .settings
+                    .max_newton_iterations
+                    .saturating_sub(iterations)
+                    .min(
+                        sub.settings
+                            .atlas_newton_iterations
+                            .saturating_sub(spent[j]),
+                    );
+                let from = Params::blend(&e.params, &image_goal, att.reached);
+                let fin = finish_staged(ws, &mut sub, &from, ColdStage::FromAtlas(k), cap)?;
+                iterations += fin.newton_iterations;
+                spent[j] += fin.newton_iterations;
+                if fin.converged {
+                    att = AtlasAttempt {
+                        steps: att.steps + fin.steps,
+                        ..fin
+                    };
+                }
+            }
             if att.converged {
                 map.map_back(ws);
                 let r = ColdStartReport {
@@ -317,6 +344,77 @@ where
         }
     }
     Ok(Err(iterations))
+}
+
+/// From the solution in the workspace (parameters `from`, in the goal's frame) to `pb.goal`
+/// one parameter group at a time (as the stored seed's staged path, [`advance_group`]), then a
+/// Newton solve of the goal, within `budget` Newton iterations
+/// ([`ColdStartSettings::atlas_staged_reached`]).
+fn finish_staged<const CAP: usize, L>(
+    ws: &mut AscentWorkspace<CAP>,
+    pb: &mut ColdProblem<'_, L>,
+    from: &Params,
+    stage: ColdStage,
+    budget: usize,
+) -> Result<AtlasAttempt, Error>
+where
+    L: FnMut(ColdStage, f64, &BvpReport),
+{
+    let cs0 = pb.settings.continuation;
+    let (models, scales, base, goal) = (pb.models, pb.scales, pb.base, pb.goal);
+    let mut att = AtlasAttempt {
+        converged: false,
+        status: ContinuationStatus::IterationBudget,
+        reached: 0.0,
+        newton_iterations: 0,
+        steps: 0,
+        last: BvpReport::new(BvpStatus::MaxIterations),
+    };
+    let mut cur = *from;
+    for g in 0..6 {
+        let next = advance_group(&cur, &goal, g);
+        if next == cur {
+            continue;
+        }
+        let left = budget.saturating_sub(att.newton_iterations);
+        if left == 0 {
+            return Ok(att);
+        }
+        let cs = ContinuationSettings {
+            max_newton_iterations: cs0.max_newton_iterations.min(left),
+            ..cs0
+        };
+        let c = ws.continuation(
+            |s| Params::blend(&cur, &next, s).ascent(models, scales, &base),
+            &cs,
+            |s, r, _| (pb.log)(stage, s, r),
+        )?;
+        att.newton_iterations += c.newton_iterations;
+        att.steps += c.steps;
+        att.last = c.last;
+        att.status = c.status;
+        if !c.converged() {
+            return Ok(att);
+        }
+        cur = next;
+    }
+    let left = budget.saturating_sub(att.newton_iterations);
+    if left == 0 {
+        return Ok(att);
+    }
+    let (tol_residual, tol_step) = cs0.tolerances(1.0);
+    let newton = crate::bvp::BvpSettings {
+        max_iterations: cs0.newton.max_iterations.min(left),
+        tol_residual,
+        tol_step,
+        ..cs0.newton
+    };
+    let r = ws.solve(&goal.ascent(models, scales, &base)?, &newton)?;
+    att.newton_iterations += r.iterations;
+    att.last = r;
+    att.converged = r.converged();
+    att.reached = 1.0;
+    Ok(att)
 }
 
 /// The report of a cold solve whose budget ran out before the chain.
