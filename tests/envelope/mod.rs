@@ -110,8 +110,9 @@ fn relaxed_switches_of_draw_11_refly_as_solved() {
 /// path from an entry folds short of it, entry 55's at s = 0.994, and it failed within the cold
 /// budget until a try that stalls near the goal finished one parameter group at a time
 /// (`ColdStartSettings::atlas_staged_reached`). It converges within the budget, meets its
-/// target, and is within 0.05 % of the weight CasADi + IPOPT finds from a straight-line guess
-/// (228,427.7 lb, `benches/peers/envelope_peer.py`, trapezoidal collocation on M = 100).
+/// target, and is within 0.05 % of the best weight CasADi + IPOPT finds
+/// (`benches/peers/envelope_peer.py`, trapezoidal collocation on M = 100: 228,559.6 lb from
+/// ghv's solution; its straight-line starts end lighter, 227,479-228,428 lb).
 #[test]
 #[ignore = "a cold solve that spends most of the budget (~1 s in release)"]
 fn atlas_edge_draw_converges_by_the_staged_finish() {
@@ -119,7 +120,7 @@ fn atlas_edge_draw_converges_by_the_staged_finish() {
     let s = Planner::new().solve(&sc, None).expect("seed 23 draw 31");
     assert_targets_met(&sc, &s);
     assert!(s.max_alpha_deg <= sc.constraints.alpha_max_deg.unwrap() + 1e-6);
-    let peer = 228_427.7;
+    let peer = 228_559.6;
     assert!(
         s.final_weight_lb >= peer * (1.0 - 5e-4),
         "{} lb against the peer's {peer}",
