@@ -230,7 +230,8 @@ pub struct Solution {
     #[serde(default)]
     pub corner_smoothing_m: f64,
     /// How the solve started: "warm", or "cold (...)" saying the path ("atlas:K": continued from
-    /// entry K of the solution atlas, `ghv_core::ocp::atlas`) and the exact symmetry
+    /// entry K of the solution atlas, `ghv_core::ocp::atlas`; "atlas:K, finished one parameter
+    /// group at a time": its straight path stalled near the goal) and the exact symmetry
     /// (rotation about the polar axis, hemisphere mirror) it went through.
     pub start: String,
     /// Wall time of the solve (ms).
@@ -1704,6 +1705,9 @@ impl Planner {
             ColdPath::StoredSeed => "from the stored nominal solution".to_string(),
             ColdPath::Chain => "full continuation chain".to_string(),
             ColdPath::Atlas(k) => format!("atlas:{k}"),
+            ColdPath::AtlasStaged(k) => {
+                format!("atlas:{k}, finished one parameter group at a time")
+            }
         };
         // The exact symmetry the solve went through (`solve_cold`), if any.
         let start = match (sym.rotation != 0.0, sym.mirrored) {

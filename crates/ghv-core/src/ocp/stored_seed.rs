@@ -34,6 +34,9 @@ pub enum ColdPath {
     Chain,
     /// Continuation from this entry of the atlas ([`super::atlas`]).
     Atlas(usize),
+    /// Continuation from this entry, finished one parameter group at a time where the straight
+    /// path stalled near the goal ([`ColdStartSettings::atlas_staged_reached`]).
+    AtlasStaged(usize),
 }
 
 /// Loads the stored nominal solution ([`super::seed`]) into the workspace on `m` intervals.
@@ -306,6 +309,7 @@ where
             spent[j] += att.newton_iterations;
             near[j] = !att.converged && att.reached >= sub.settings.refine_reached;
             let mut att = att;
+            let mut finished_staged = false;
             // Once per solve: a try stalled near the goal finishes one group at a time.
             if !att.converged && att.reached >= sub.settings.atlas_staged_reached && !staged {
                 staged = true;
@@ -323,6 +327,7 @@ where
                 iterations += fin.newton_iterations;
                 spent[j] += fin.newton_iterations;
                 if fin.converged {
+                    finished_staged = true;
                     att = AtlasAttempt {
                         steps: att.steps + fin.steps,
                         ..fin
@@ -330,6 +335,11 @@ where
                 }
             }
             if att.converged {
+                let path = if finished_staged {
+                    ColdPath::AtlasStaged(k)
+                } else {
+                    ColdPath::Atlas(k)
+                };
                 map.map_back(ws);
                 let r = ColdStartReport {
                     status: ColdStartStatus::Converged,
@@ -339,7 +349,7 @@ where
                     newton_iterations: iterations,
                     last: att.last,
                 };
-                return Ok(Ok((r, ColdPath::Atlas(k), map.symmetry)));
+                return Ok(Ok((r, path, map.symmetry)));
             }
         }
     }
