@@ -252,6 +252,51 @@ pub struct AtlasAttempt {
     pub last: BvpReport,
 }
 
+impl AtlasAttempt {
+    /// An attempt that has done nothing yet.
+    pub fn new() -> Self {
+        Self {
+            converged: false,
+            status: ContinuationStatus::IterationBudget,
+            reached: 0.0,
+            newton_iterations: 0,
+            steps: 0,
+            last: BvpReport::new(BvpStatus::MaxIterations),
+        }
+    }
+
+    /// The attempt's last step: a Newton solve of the goal `a` with the end tolerances of
+    /// `cs` ([`ContinuationSettings::tolerances`] at s = 1), within `budget` Newton iterations
+    /// in all (at least one).
+    pub fn solve_goal<const CAP: usize>(
+        &mut self,
+        ws: &mut AscentWorkspace<CAP>,
+        a: &super::Ascent<'_>,
+        cs: &ContinuationSettings,
+        budget: usize,
+    ) -> Result<(), Error> {
+        let left = budget.saturating_sub(self.newton_iterations).max(1);
+        let (tol_residual, tol_step) = cs.tolerances(1.0);
+        let newton = crate::bvp::BvpSettings {
+            max_iterations: cs.newton.max_iterations.min(left),
+            tol_residual,
+            tol_step,
+            ..cs.newton
+        };
+        let r = ws.solve(a, &newton)?;
+        self.newton_iterations += r.iterations;
+        self.last = r;
+        self.converged = r.converged();
+        Ok(())
+    }
+}
+
+impl Default for AtlasAttempt {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Straight continuation from a stored solution (an atlas entry with its parameters `from`,
 /// or the stored seed) to `pb.goal` on `pb.m` intervals, again on grids twice as fine up to
 /// `pb.m_max` when it stalled near the end ([`super::ColdStartSettings::refine_reached`]),
@@ -271,14 +316,7 @@ where
     pb.settings.validate()?;
     let cs0 = pb.settings.continuation;
     let (models, scales, base, goal) = (pb.models, pb.scales, pb.base, pb.goal);
-    let mut att = AtlasAttempt {
-        converged: false,
-        status: ContinuationStatus::IterationBudget,
-        reached: 0.0,
-        newton_iterations: 0,
-        steps: 0,
-        last: BvpReport::new(BvpStatus::MaxIterations),
-    };
+    let mut att = AtlasAttempt::new();
     let mut grid = pb.m.max(1);
     while grid <= pb.m_max.max(pb.m) && grid < CAP {
         let left = budget.saturating_sub(att.newton_iterations);
@@ -302,18 +340,7 @@ where
         att.status = c.status;
         att.reached = c.reached;
         if c.converged() {
-            let left = budget.saturating_sub(att.newton_iterations).max(1);
-            let (tol_residual, tol_step) = cs0.tolerances(1.0);
-            let newton = crate::bvp::BvpSettings {
-                max_iterations: cs0.newton.max_iterations.min(left),
-                tol_residual,
-                tol_step,
-                ..cs0.newton
-            };
-            let r = ws.solve(&goal.ascent(models, scales, &base)?, &newton)?;
-            att.newton_iterations += r.iterations;
-            att.last = r;
-            att.converged = r.converged();
+            att.solve_goal(ws, &goal.ascent(models, scales, &base)?, &cs0, budget)?;
             return Ok(att);
         }
         if c.reached < pb.settings.refine_reached {

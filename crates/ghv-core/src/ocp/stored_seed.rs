@@ -372,14 +372,7 @@ where
 {
     let cs0 = pb.settings.continuation;
     let (models, scales, base, goal) = (pb.models, pb.scales, pb.base, pb.goal);
-    let mut att = AtlasAttempt {
-        converged: false,
-        status: ContinuationStatus::IterationBudget,
-        reached: 0.0,
-        newton_iterations: 0,
-        steps: 0,
-        last: BvpReport::new(BvpStatus::MaxIterations),
-    };
+    let mut att = AtlasAttempt::new();
     let mut cur = *from;
     for g in 0..6 {
         let next = advance_group(&cur, &goal, g);
@@ -408,22 +401,11 @@ where
         }
         cur = next;
     }
-    let left = budget.saturating_sub(att.newton_iterations);
-    if left == 0 {
+    if budget <= att.newton_iterations {
         return Ok(att);
     }
-    let (tol_residual, tol_step) = cs0.tolerances(1.0);
-    let newton = crate::bvp::BvpSettings {
-        max_iterations: cs0.newton.max_iterations.min(left),
-        tol_residual,
-        tol_step,
-        ..cs0.newton
-    };
-    let r = ws.solve(&goal.ascent(models, scales, &base)?, &newton)?;
-    att.newton_iterations += r.iterations;
-    att.last = r;
-    att.converged = r.converged();
     att.reached = 1.0;
+    att.solve_goal(ws, &goal.ascent(models, scales, &base)?, &cs0, budget)?;
     Ok(att)
 }
 
