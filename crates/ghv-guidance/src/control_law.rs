@@ -86,10 +86,11 @@ impl ControlLaw {
         } else {
             (here[1], here[0])
         };
-        let w = mid.weight;
-        if !(w > 0.0) {
-            return Ok([(1.0, first.0, first.1), (0.0, first.0, first.1)]);
-        }
+        let (w, second) = if mid.weight > 0.0 {
+            (mid.weight, second)
+        } else {
+            (0.0, first)
+        };
         Ok([(1.0 - w, first.0, first.1), (w, second.0, second.1)])
     }
 

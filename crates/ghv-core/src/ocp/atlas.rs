@@ -265,6 +265,34 @@ impl AtlasAttempt {
         }
     }
 
+    /// One continuation of the attempt along `path` (s from 0 to 1) with `cs`'s step control,
+    /// within what `budget` has left, its iterations, steps and last report counted. The
+    /// continuation's report (its `reached` is this path's).
+    pub fn continue_path<'m, const CAP: usize, P, L>(
+        &mut self,
+        ws: &mut AscentWorkspace<CAP>,
+        path: P,
+        cs: &ContinuationSettings,
+        budget: usize,
+        mut log: L,
+    ) -> Result<super::ContinuationReport, Error>
+    where
+        P: FnMut(f64) -> Result<super::Ascent<'m>, Error>,
+        L: FnMut(f64, &BvpReport),
+    {
+        let left = budget.saturating_sub(self.newton_iterations);
+        let cs = ContinuationSettings {
+            max_newton_iterations: cs.max_newton_iterations.min(left),
+            ..*cs
+        };
+        let c = ws.continuation(path, &cs, |s, r, _| log(s, r))?;
+        self.newton_iterations += c.newton_iterations;
+        self.steps += c.steps;
+        self.last = c.last;
+        self.status = c.status;
+        Ok(c)
+    }
+
     /// The attempt's last step: a Newton solve of the goal `a` with the end tolerances of
     /// `cs` ([`ContinuationSettings::tolerances`] at s = 1), within `budget` Newton iterations
     /// in all (at least one).
@@ -325,19 +353,13 @@ where
             return Ok(att);
         }
         load_entry(ws, entry, grid)?;
-        let cs = ContinuationSettings {
-            max_newton_iterations: cs0.max_newton_iterations.min(left),
-            ..cs0
-        };
-        let c = ws.continuation(
+        let c = att.continue_path(
+            ws,
             |s| Params::blend(from, &goal, s).ascent(models, scales, &base),
-            &cs,
-            |s, r, _| (pb.log)(stage, s, r),
+            &cs0,
+            budget,
+            |s, r| (pb.log)(stage, s, r),
         )?;
-        att.newton_iterations += c.newton_iterations;
-        att.steps += c.steps;
-        att.last = c.last;
-        att.status = c.status;
         att.reached = c.reached;
         if c.converged() {
             att.solve_goal(ws, &goal.ascent(models, scales, &base)?, &cs0, budget)?;

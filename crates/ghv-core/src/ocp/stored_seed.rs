@@ -267,15 +267,21 @@ where
     let mut spent = [0usize; MAX_ATLAS_TRIES];
     let mut near = [false; MAX_ATLAS_TRIES];
     let mut staged = false;
+    // A try's cap: what the whole budget and its own cap have left.
+    let (budget, per_try) = (st.max_newton_iterations, st.atlas_newton_iterations);
+    let cap_of = |iterations: usize, spent: usize| {
+        budget
+            .saturating_sub(iterations)
+            .min(per_try.saturating_sub(spent))
+    };
     for finer in [false, true] {
         for (j, c) in cand[..tries].iter().enumerate() {
             let Some(k) = c.0 else { break };
             if finer && !(near[j] && 2 * pb.m.max(1) <= pb.m_max) {
                 continue;
             }
-            let left = pb.settings.max_newton_iterations.saturating_sub(iterations);
-            let cap = left.min(pb.settings.atlas_newton_iterations.saturating_sub(spent[j]));
-            if left == 0 {
+            let cap = cap_of(iterations, spent[j]);
+            if iterations >= budget {
                 return Ok(Err(iterations));
             }
             if cap == 0 {
@@ -309,25 +315,17 @@ where
             spent[j] += att.newton_iterations;
             near[j] = !att.converged && att.reached >= sub.settings.refine_reached;
             let mut att = att;
-            let mut finished_staged = false;
+            let mut path = ColdPath::Atlas(k);
             // Once per solve: a try stalled near the goal finishes one group at a time.
             if !att.converged && att.reached >= sub.settings.atlas_staged_reached && !staged {
                 staged = true;
-                let cap = sub
-                    .settings
-                    .max_newton_iterations
-                    .saturating_sub(iterations)
-                    .min(
-                        sub.settings
-                            .atlas_newton_iterations
-                            .saturating_sub(spent[j]),
-                    );
                 let from = Params::blend(&e.params, &image_goal, att.reached);
+                let cap = cap_of(iterations, spent[j]);
                 let fin = finish_staged(ws, &mut sub, &from, ColdStage::FromAtlas(k), cap)?;
                 iterations += fin.newton_iterations;
                 spent[j] += fin.newton_iterations;
                 if fin.converged {
-                    finished_staged = true;
+                    path = ColdPath::AtlasStaged(k);
                     att = AtlasAttempt {
                         steps: att.steps + fin.steps,
                         ..fin
@@ -335,11 +333,6 @@ where
                 }
             }
             if att.converged {
-                let path = if finished_staged {
-                    ColdPath::AtlasStaged(k)
-                } else {
-                    ColdPath::Atlas(k)
-                };
                 map.map_back(ws);
                 let r = ColdStartReport {
                     status: ColdStartStatus::Converged,
@@ -379,23 +372,16 @@ where
         if next == cur {
             continue;
         }
-        let left = budget.saturating_sub(att.newton_iterations);
-        if left == 0 {
+        if budget <= att.newton_iterations {
             return Ok(att);
         }
-        let cs = ContinuationSettings {
-            max_newton_iterations: cs0.max_newton_iterations.min(left),
-            ..cs0
-        };
-        let c = ws.continuation(
+        let c = att.continue_path(
+            ws,
             |s| Params::blend(&cur, &next, s).ascent(models, scales, &base),
-            &cs,
-            |s, r, _| (pb.log)(stage, s, r),
+            &cs0,
+            budget,
+            |s, r| (pb.log)(stage, s, r),
         )?;
-        att.newton_iterations += c.newton_iterations;
-        att.steps += c.steps;
-        att.last = c.last;
-        att.status = c.status;
         if !c.converged() {
             return Ok(att);
         }
